@@ -1,0 +1,1 @@
+"""Comparison of the models: metrics, Rerun logging, speed sweep and the trailer-xval CLI."""

@@ -1,0 +1,196 @@
+"""The project's one comparison metric: cross-track deviation between two paths.
+
+Definition
+----------
+For a point P (A, B, C or D), the cross-track deviation of trajectory ``a`` from a
+reference ``b`` is, for each sample of a's path of P, the distance to b's path of P taken as
+a polyline. A sample counts only where its foot point (closest point) lies inside b's path,
+not past either end. The figures reported are the max and the RMS of the larger of the two
+directions (a to b and b to a), so the metric is symmetric.
+
+The along-track lag of a behind b is, for each sample of a at time t, how far b's own
+position at the same t lies ahead of a's foot point, both measured along b's path in s:
+``lag = s_b(t) - s_b(foot of a(t))``. A time-delayed copy on the same path has zero
+cross-track deviation and a lag of delay times V.
+
+This module imports only ``kinematic``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from kinematic.trajectory import Trajectory
+
+__all__ = [
+    "CrossTrack",
+    "channel_difference",
+    "cross_track",
+    "deviation_profile",
+    "overshoot",
+    "settling_distance",
+]
+
+_END_TOL = 1e-9  # slack on the segment parameter at the ends of the reference path
+_K_NEAREST = 8
+
+
+@dataclass(frozen=True)
+class CrossTrack:
+    """Cross-track deviation of one point between two trajectories.
+
+    Attributes
+    ----------
+    point : str
+    max : float
+        Max cross-track deviation, m (larger of the two directions).
+    rms : float
+        RMS cross-track deviation, m (larger of the two directions).
+    s_at_max : float
+        s (of the trajectory whose sample gave the max) where the max occurs, m.
+    lag_max : float
+        Largest |along-track lag| of a behind b, m (0 if times do not overlap).
+    lag_end : float
+        Along-track lag at a's last sample that has a foot point, m.
+    counted : float
+        Fraction of a's samples whose foot point lies inside b's path.
+    """
+
+    point: str
+    max: float
+    rms: float
+    s_at_max: float
+    lag_max: float
+    lag_end: float
+    counted: float
+
+    def to_dict(self) -> dict[str, float | str]:
+        return asdict(self)
+
+
+def _foot_points(p: np.ndarray, ref: np.ndarray):
+    """Distance from each row of ``p`` to polyline ``ref``, its segment and parameter.
+
+    Returns (dist, seg, u_clamped, inside), where inside is False where the foot point
+    falls past either end of ``ref``.
+    """
+    m = len(ref)
+    if m < 2:
+        raise ValueError("reference path: needs at least two distinct points")
+    k = min(_K_NEAREST, m)
+    _, idx = cKDTree(ref).query(p, k=k)
+    idx = np.asarray(idx).reshape(len(p), k)
+    cand = np.clip(np.concatenate([idx - 1, idx], axis=1), 0, m - 2)
+    p0 = ref[cand]
+    d = ref[cand + 1] - p0
+    rel = p[:, None, :] - p0
+    u = np.einsum("nkj,nkj->nk", rel, d) / np.einsum("nkj,nkj->nk", d, d)
+    uc = np.clip(u, 0.0, 1.0)
+    foot = p0 + uc[..., None] * d
+    dist = np.linalg.norm(p[:, None, :] - foot, axis=2)
+    best = np.argmin(dist, axis=1)
+    rows = np.arange(len(p))
+    seg = cand[rows, best]
+    u_best = u[rows, best]
+    inside = ~(((seg == 0) & (u_best < -_END_TOL)) | ((seg == m - 2) & (u_best > 1 + _END_TOL)))
+    return dist[rows, best], seg, uc[rows, best], inside
+
+
+def _distinct(xy: np.ndarray, *cols: np.ndarray):
+    """Drop samples that repeat the previous position (zero-length segments)."""
+    keep = np.ones(len(xy), dtype=bool)
+    keep[1:] = np.hypot(*(np.diff(xy, axis=0).T)) > 1e-12
+    return (xy[keep], *(c[keep] for c in cols))
+
+
+def _one_way(a: Trajectory, b: Trajectory, point: str):
+    pa = a.xy(point)
+    pb, sb, tb = _distinct(b.xy(point), b["s"], b["t"])
+    dist, seg, uc, inside = _foot_points(pa, pb)
+    s_foot = sb[seg] + uc * (sb[seg + 1] - sb[seg])
+    return dist, s_foot, inside, (sb, tb)
+
+
+def deviation_profile(a: Trajectory, b: Trajectory, point: str) -> tuple[np.ndarray, np.ndarray]:
+    """Per-sample cross-track deviation of a from b (a to b direction), counted samples only.
+
+    Returns
+    -------
+    s, d : ndarray
+        a's s and the distance to b's path, m, for samples whose foot point is inside.
+    """
+    dist, _, inside, _ = _one_way(a, b, point)
+    return a["s"][inside], dist[inside]
+
+
+def cross_track(a: Trajectory, b: Trajectory, point: str) -> CrossTrack:
+    """Cross-track deviation and along-track lag of trajectory ``a`` against ``b``.
+
+    See the module docstring for the definition.
+    """
+    best = None
+    for first, second in ((a, b), (b, a)):
+        dist, _, inside, _ = _one_way(first, second, point)
+        if not inside.any():
+            continue
+        d = dist[inside]
+        i = int(np.argmax(d))
+        row = (float(d[i]), math.sqrt(float(np.mean(d**2))), float(first["s"][inside][i]))
+        if best is None:
+            best = [row[0], row[1], row[2]]
+        else:
+            if row[0] > best[0]:
+                best[0], best[2] = row[0], row[2]
+            best[1] = max(best[1], row[1])
+    if best is None:
+        raise ValueError(f"point {point}: the two paths do not overlap anywhere")
+
+    # Along-track lag of a behind b, at equal times, measured along b's path.
+    _, s_foot, inside, (sb, tb) = _one_way(a, b, point)
+    ta = a["t"]
+    lo, hi = (tb[0], tb[-1]) if tb[0] <= tb[-1] else (tb[-1], tb[0])
+    timed = inside & (ta >= lo) & (ta <= hi)
+    order = np.argsort(tb)
+    if timed.any():
+        s_b_at_t = np.interp(ta[timed], tb[order], sb[order])
+        lag = (s_b_at_t - s_foot[timed]) * np.sign(sb[-1] - sb[0] or 1.0)
+        lag_max, lag_end = float(np.max(np.abs(lag))), float(lag[-1])
+    else:
+        lag_max = lag_end = 0.0
+    return CrossTrack(point, best[0], best[1], best[2], lag_max, lag_end, float(inside.mean()))
+
+
+def channel_difference(a: Trajectory, b: Trajectory, channel: str) -> float:
+    """Max |a.channel - b.channel| at equal s, over the s range both cover (rad or m)."""
+    sa, sb = a["s"], b["s"]
+    sgn = 1.0 if (sb[-1] - sb[0]) >= 0 else -1.0
+    order = np.argsort(sgn * sb)
+    lo, hi = sorted((max(sgn * sa[0], sgn * sb[0]), min(sgn * sa[-1], sgn * sb[-1])))
+    sel = (sgn * sa >= lo) & (sgn * sa <= hi)
+    if not sel.any():
+        return 0.0
+    bv = np.interp(sgn * sa[sel], sgn * sb[order], b[channel][order])
+    return float(np.max(np.abs(a[channel][sel] - bv)))
+
+
+def overshoot(traj: Trajectory, target: float) -> float:
+    """How far y_B goes past the target H (in H's direction), m; 0 if it never does."""
+    sgn = 1.0 if target >= 0 else -1.0
+    return max(0.0, float(np.max(sgn * (traj["y_B"] - target))))
+
+
+def settling_distance(traj: Trajectory, target: float, band: float = 0.01) -> float | None:
+    """|s| after which |y_B - H| stays within ``band * |H|``; None if it never settles."""
+    err = np.abs(traj["y_B"] - target)
+    tol = band * abs(target) if target != 0 else band
+    outside = np.nonzero(err > tol)[0]
+    if len(outside) == 0:
+        return 0.0
+    last = outside[-1]
+    if last == len(err) - 1:
+        return None
+    return float(abs(traj["s"][last + 1]))

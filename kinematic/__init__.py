@@ -1,0 +1,59 @@
+"""Kinematic tractor-trailer models of Torisu et al. (the seed paper), exact and analysed.
+
+Conventions (stated once, here and in the README)
+-------------------------------------------------
+* SI units and radians everywhere inside the code; degrees appear only on the command
+  line, where every angle option says so.
+* Fixed frame: x forward along the initial heading, y to the left, z up.
+* ``theta``: tractor heading, measured from +x, positive counter-clockwise (to the left).
+* ``beta``: trailer angle *relative to the tractor*; the absolute trailer heading is
+  ``theta + beta``.
+* ``alpha``: front steer angle (bicycle-equivalent), positive = left.
+* Points (the seed's nomenclature): A front axle centre, B rear axle centre, C hitch
+  (``h`` behind B), D trailer axle centre (``l2`` behind C).
+* ``s``: signed distance travelled by B (negative when reversing). For the linear model,
+  ``s = V t``: its own small-angle assumption.
+
+This package imports neither PyBullet nor Rerun.
+"""
+
+from kinematic.driver import (
+    Gains,
+    HODFDriver,
+    OpenLoopSteering,
+    Steering,
+    default_gains,
+    gains_from_poles,
+    preset_gains,
+)
+from kinematic.exact import simulate_exact
+from kinematic.linear import (
+    LinearModel,
+    cardan_roots,
+    closed_loop_char_poly,
+    routh_hurwitz,
+    simulate_linear,
+)
+from kinematic.params import Scenario, VehicleParams
+from kinematic.trajectory import CHANNELS, Trajectory, points_from_pose
+
+__all__ = [
+    "CHANNELS",
+    "Gains",
+    "HODFDriver",
+    "LinearModel",
+    "OpenLoopSteering",
+    "Scenario",
+    "Steering",
+    "Trajectory",
+    "VehicleParams",
+    "cardan_roots",
+    "closed_loop_char_poly",
+    "default_gains",
+    "gains_from_poles",
+    "points_from_pose",
+    "preset_gains",
+    "routh_hurwitz",
+    "simulate_exact",
+    "simulate_linear",
+]

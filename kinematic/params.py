@@ -1,0 +1,136 @@
+"""Vehicle parameters (Table 3) and the lane-change scenario, as frozen dataclasses."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+__all__ = ["Scenario", "VehicleParams", "check_range"]
+
+START_MODES = ("eq6", "ramp")
+
+
+def check_range(
+    field: str, value: float, lo: float, hi: float, *, lo_open: bool = False, hi_open: bool = False
+) -> None:
+    """Raise ``ValueError`` naming ``field`` unless ``value`` is finite and within bounds.
+
+    Parameters
+    ----------
+    field : str
+        Name used in the message.
+    value : float
+        Value to check.
+    lo, hi : float
+        Bounds of the allowed range.
+    lo_open, hi_open : bool
+        Whether the bound itself is excluded.
+    """
+    ok = isinstance(value, (int, float)) and math.isfinite(value)
+    if ok:
+        ok = (value > lo if lo_open else value >= lo) and (value < hi if hi_open else value <= hi)
+    if not ok:
+        left = "(" if lo_open else "["
+        right = ")" if hi_open else "]"
+        raise ValueError(
+            f"{field} = {value!r} is not allowed: must be in {left}{lo:g}, {hi:g}{right}"
+        )
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """Geometry of the tractor-trailer combination (seed, Table 3 defaults).
+
+    Attributes
+    ----------
+    l1 : float
+        Tractor wheelbase, A to B, m.
+    h : float
+        Hitch distance, B to C, m, positive behind the rear axle (off-axle hitch).
+    l2 : float
+        Trailer length, C to D, m.
+    """
+
+    l1: float = 1.32  # Table 3
+    h: float = 0.42  # Table 3
+    l2: float = 1.60  # Table 3
+
+    def __post_init__(self) -> None:
+        check_range("l1", self.l1, 0.0, 100.0, lo_open=True)
+        check_range("h", self.h, 0.0, 100.0)
+        check_range("l2", self.l2, 0.0, 100.0, lo_open=True)
+
+    def to_dict(self) -> dict[str, float]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A forward (or reverse) lane change, as run in the seed's field trials.
+
+    Attributes
+    ----------
+    speed : float
+        Speed V of B, m/s; negative for reverse. Non-zero, |V| <= 50.
+    lane_width : float
+        Lateral displacement H of the desired path, m (y, to the left).
+    distance : float
+        Run length, m of travel of B (the run ends at s = sign(V) * distance).
+    start : str
+        ``"eq6"``: the steering is preset to the driver's first command (Eq. 6);
+        ``"ramp"``: the driver's output is scaled from 0 to 1 over ``ramp_distance``
+        (the seed's earlier multi-stage method, alpha(0) = 0).
+    ramp_distance : float
+        Length of the ramp, m (used with ``start="ramp"``).
+    theta0 : float
+        Initial tractor heading, rad.
+    beta0 : float
+        Initial trailer angle relative to the tractor, rad.
+    sample_distance : float
+        Spacing in |s| of the output samples of the kinematic models, m.
+    """
+
+    speed: float = 0.22  # Table 3
+    lane_width: float = 6.0  # Table 3
+    distance: float = 45.0
+    start: str = "eq6"
+    ramp_distance: float = 10.0
+    theta0: float = 0.0
+    beta0: float = 0.0
+    sample_distance: float = 0.005
+
+    def __post_init__(self) -> None:
+        check_range("speed", self.speed, -50.0, 50.0)
+        if self.speed == 0.0:
+            raise ValueError("speed = 0 is not allowed: must be non-zero, in [-50, 50] m/s")
+        check_range("lane_width", self.lane_width, -100.0, 100.0)
+        check_range("distance", self.distance, 0.0, 10000.0, lo_open=True)
+        if self.start not in START_MODES:
+            raise ValueError(f"start = {self.start!r} is not allowed: must be one of {START_MODES}")
+        check_range("ramp_distance", self.ramp_distance, 0.0, 10000.0, lo_open=True)
+        check_range("theta0", self.theta0, -math.pi, math.pi)
+        check_range("beta0", self.beta0, -math.pi / 2, math.pi / 2, lo_open=True, hi_open=True)
+        check_range("sample_distance", self.sample_distance, 0.0, 1.0, lo_open=True)
+        if self.distance / self.sample_distance > 5e6:
+            raise ValueError(
+                f"distance / sample_distance = {self.distance / self.sample_distance:.3g} "
+                "samples is not allowed: must be at most 5e6"
+            )
+
+    @property
+    def direction(self) -> float:
+        """+1.0 forward, -1.0 reverse."""
+        return 1.0 if self.speed > 0 else -1.0
+
+    @property
+    def s_end(self) -> float:
+        """Signed distance of B at the end of the run, m."""
+        return self.direction * self.distance
+
+    @property
+    def duration(self) -> float:
+        """Duration of the run at constant speed, s."""
+        return self.distance / abs(self.speed)
+
+    def to_dict(self) -> dict[str, float | str]:
+        return asdict(self)

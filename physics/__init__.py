@@ -1,0 +1,1 @@
+"""PyBullet rigid-body tractor-trailer built from URDF, steered by the kinematic package's driver."""
