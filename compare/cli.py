@@ -1,0 +1,606 @@
+"""trailer-xval: where does the kinematic tractor-trailer model stop holding?
+
+Subcommands: analyze (poles, transfer functions, Cardan roots), simulate (one model to
+CSV), compare (the three models on one scenario, optionally to Rerun), sweep (physics
+against the exact kinematic model over speed, and the limit speed). Angles on the command
+line are in degrees; everything else is SI.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import warnings
+from pathlib import Path
+
+__all__ = ["main"]
+
+PROG = "trailer-xval"
+
+
+class UserError(Exception):
+    """Bad input: printed as one line, exit code 2."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse, but an error is one line on stderr and exit code 2 (no usage dump)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+# -- argument types that validate ---------------------------------------------------------
+def _number(text: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not math.isfinite(x):
+        raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+    return x
+
+
+def positive_float(text: str) -> float:
+    x = _number(text)
+    if x <= 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+    return x
+
+
+def nonnegative_float(text: str) -> float:
+    x = _number(text)
+    if x < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
+    return x
+
+
+def nonzero_float(text: str) -> float:
+    x = _number(text)
+    if x == 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be non-zero (negative for reverse)")
+    return x
+
+
+def positive_int(text: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"{text!r} must be >= 1")
+    return n
+
+
+def complex_pole(text: str) -> complex:
+    try:
+        z = complex(text.replace(" ", ""))
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is not a pole (a number like -0.25 or -0.2+0.1j, 1/m)"
+        ) from None
+    if not (math.isfinite(z.real) and math.isfinite(z.imag)):
+        raise argparse.ArgumentTypeError(f"{text!r} is not finite")
+    return z
+
+
+# -- option groups ----------------------------------------------------------------------
+def _add_vehicle(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("vehicle (Table 3 defaults)")
+    g.add_argument("--l1", type=positive_float, default=1.32, help="tractor wheelbase, m")
+    g.add_argument("--hitch", type=nonnegative_float, default=0.42, help="hitch h behind B, m")
+    g.add_argument("--l2", type=positive_float, default=1.60, help="trailer length C-D, m")
+
+
+def _add_gains(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("driver gains (default: triple pole at -0.25 1/m, guide B)")
+    x = g.add_mutually_exclusive_group()
+    x.add_argument(
+        "--gains",
+        nargs=3,
+        type=_number,
+        metavar=("K1", "K2", "K3"),
+        help="HODF gains: K1 rad/rad, K2 rad/m, K3 rad/rad",
+    )
+    x.add_argument(
+        "--poles",
+        nargs=3,
+        type=complex_pole,
+        metavar="P",
+        help="closed-loop poles in the distance domain, 1/m (e.g. -0.3 -0.2+0.1j "
+        "-0.2-0.1j); gains placed for guide point B",
+    )
+    x.add_argument(
+        "--preset",
+        choices=("default", "single-unit"),
+        help="single-unit: the default K1, K2 with K3 = 0 (conclusion 4)",
+    )
+
+
+def _add_scenario(p: argparse.ArgumentParser, speed_option: bool = True) -> None:
+    g = p.add_argument_group("scenario (the seed's 6 m lane change by default)")
+    if speed_option:
+        g.add_argument(
+            "--speed", type=nonzero_float, default=0.22, help="speed V, m/s (negative: reverse)"
+        )
+    g.add_argument("--lane-width", type=_number, default=6.0, help="lane change H, m")
+    g.add_argument("--distance", type=positive_float, default=45.0, help="run length, m")
+    g.add_argument(
+        "--start",
+        choices=("eq6", "ramp"),
+        default="eq6",
+        help="eq6: steering preset to the first command; ramp: output ramped 0..1",
+    )
+    g.add_argument("--ramp-distance", type=positive_float, default=10.0, help="ramp length, m")
+    g.add_argument("--theta0", type=_number, default=0.0, help="initial heading, deg")
+    g.add_argument("--beta0", type=_number, default=0.0, help="initial trailer angle, deg")
+    g.add_argument("--guide", choices=("A", "B", "D"), default="B", help="guide point P")
+    g.add_argument("--steer-limit", type=positive_float, default=35.0, help="steering limit, deg")
+    g.add_argument(
+        "--open-loop-steer",
+        type=_number,
+        default=None,
+        metavar="DEG",
+        help="hold the steering at this angle, deg, instead of the driver",
+    )
+
+
+def _add_physics(p: argparse.ArgumentParser) -> None:
+    g = p.add_argument_group("physics (PyBullet)")
+    g.add_argument("--time-step", type=positive_float, default=None, help="s (default 1/240)")
+    g.add_argument("--friction", type=positive_float, default=None, help="wheel friction (0.9)")
+    g.add_argument(
+        "--steer-rate",
+        type=positive_float,
+        default=None,
+        help="steering-rate limit, deg/s (default 57.3 = 1 rad/s)",
+    )
+    g.add_argument("--contact-stiffness", type=positive_float, default=None, help="N/m (1e6)")
+    g.add_argument("--contact-damping", type=positive_float, default=None, help="N s/m (1e4)")
+    g.add_argument(
+        "--physics-start",
+        choices=("no-slip", "straight"),
+        default=None,
+        help="no-slip: start rolling as the kinematic model assumes; straight: zero yaw rate",
+    )
+
+
+# -- building the objects from arguments ----------------------------------------------
+def _params(a):
+    from kinematic.params import VehicleParams
+
+    return VehicleParams(l1=a.l1, h=a.hitch, l2=a.l2)
+
+
+def _gains(a, params):
+    from kinematic.driver import Gains, gains_from_poles, preset_gains
+
+    if a.gains is not None:
+        return Gains(*a.gains)
+    if a.poles is not None:
+        return gains_from_poles(a.poles, params)
+    return preset_gains(a.preset or "default", params)
+
+
+def _scenario(a, speed=None):
+    from kinematic.params import Scenario
+
+    return Scenario(
+        speed=a.speed if speed is None else speed,
+        lane_width=a.lane_width,
+        distance=a.distance,
+        start=a.start,
+        ramp_distance=a.ramp_distance,
+        theta0=math.radians(a.theta0),
+        beta0=math.radians(a.beta0),
+    )
+
+
+def _steering(a, scenario, gains):
+    from kinematic.driver import HODFDriver, OpenLoopSteering
+
+    limit = math.radians(a.steer_limit)
+    if a.open_loop_steer is not None:
+        return OpenLoopSteering(math.radians(a.open_loop_steer), steer_limit=limit)
+    return HODFDriver.for_scenario(scenario, gains, guide=a.guide, steer_limit=limit)
+
+
+def _physics_settings(a):
+    from physics.sim import PhysicsSettings
+
+    kw = {}
+    if a.time_step is not None:
+        kw["time_step"] = a.time_step
+    if a.friction is not None:
+        kw["friction"] = a.friction
+    if a.steer_rate is not None:
+        kw["steer_rate"] = math.radians(a.steer_rate)
+    if a.contact_stiffness is not None:
+        kw["contact_stiffness"] = a.contact_stiffness
+    if a.contact_damping is not None:
+        kw["contact_damping"] = a.contact_damping
+    if a.physics_start is not None:
+        kw["start"] = a.physics_start
+    return PhysicsSettings(**kw)
+
+
+def _gains_line(g) -> str:
+    return f"K1 = {g.K1:.4f}, K2 = {g.K2:.4f} rad/m, K3 = {g.K3:.4f}"
+
+
+# -- subcommands ---------------------------------------------------------------------
+def cmd_analyze(a) -> int:
+    from compare.provenance import versions, write_json
+    from kinematic.driver import HODFDriver
+    from kinematic.linear import analyze
+
+    params = _params(a)
+    gains = _gains(a, params)
+    driver = HODFDriver(gains, guide="B")
+    res = analyze(params, driver, a.speed)
+    res["versions"] = versions()
+    if a.json is not None:
+        write_json(a.json, res)
+        if a.json == "-":
+            return 0
+
+    def z(r):
+        re, im = r
+        return f"{re:+.6g}" if im == 0 else f"{re:+.6g} {'+' if im > 0 else '-'} {abs(im):.6g}j"
+
+    print(f"vehicle: l1 = {params.l1} m, h = {params.h} m, l2 = {params.l2} m; V = {a.speed} m/s")
+    print(f"gains: {_gains_line(gains)}")
+    print("open-loop poles (1/s): " + ", ".join(z(r) for r in res["open_loop_poles"]))
+    verdict = "stable" if res["trailer_mode_stable"] else "UNSTABLE (jackknife)"
+    print(f"trailer mode (Eq. 4, s = -V/l2): {res['open_loop_poles'][2][0]:+.6g} 1/s, {verdict}")
+    print("open-loop transfer functions (coefficients, highest power of s first):")
+    for name, tf in res["transfer_functions"].items():
+        print(f"  {name:<12} num {tf['num']}  den {tf['den']}")
+    print("closed-loop characteristic polynomial (Table 2), highest power first:")
+    print("  " + ", ".join(f"{c:.6g}" for c in res["char_poly"]))
+    print("roots by Cardan's formula (1/s):  " + ", ".join(z(r) for r in res["roots"]))
+    print("roots per metre travelled (1/m):  " + ", ".join(z(r) for r in res["roots_distance"]))
+    print("numpy.roots cross-check (1/s):    " + ", ".join(z(r) for r in res["roots_numpy"]))
+    print("Routh-Hurwitz:")
+    for c in res["routh_hurwitz"]:
+        print(f"  {c['name']:<20} {c['value']:+.6g}  {'holds' if c['holds'] else 'FAILS'}")
+    print(f"closed loop: {'stable' if res['stable'] else 'UNSTABLE'}")
+    return 0
+
+
+def cmd_simulate(a) -> int:
+    from kinematic.exact import simulate_exact
+    from kinematic.linear import analyze, simulate_linear
+
+    params = _params(a)
+    gains = _gains(a, params)
+    scenario = _scenario(a)
+    steering = _steering(a, scenario, gains)
+    if a.model != "physics":
+        for opt in (
+            "time_step",
+            "friction",
+            "steer_rate",
+            "contact_stiffness",
+            "contact_damping",
+            "physics_start",
+        ):
+            if getattr(a, opt) is not None:
+                raise UserError(
+                    f"--{opt.replace('_', '-')} applies to --model physics only, "
+                    f"not --model {a.model}"
+                )
+    if a.open_loop_steer is None:
+        from kinematic.driver import HODFDriver
+
+        res = analyze(params, HODFDriver(gains, guide=a.guide), scenario.speed)
+        if not res["stable"] and a.guide == "B":
+            print(
+                f"{PROG}: warning: the closed loop is unstable at V = {scenario.speed} m/s "
+                "(see `trailer-xval analyze`); simulating anyway",
+                file=sys.stderr,
+            )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        if a.model == "linear":
+            traj = simulate_linear(scenario, params, steering)
+        elif a.model == "exact":
+            traj = simulate_exact(scenario, params, steering)
+        else:
+            from physics.sim import simulate_physics
+
+            traj = simulate_physics(scenario, params, steering, _physics_settings(a))
+    for w in caught:
+        print(f"{PROG}: warning: {w.message}", file=sys.stderr)
+    out = Path(a.out)
+    meta = traj.write_csv(out)
+    msg = f" ({traj.message})" if traj.message else ""
+    print(
+        f"{a.model}: {len(traj)} samples, s = {traj['s'][-1]:.3f} m, "
+        f"y_B = {traj['y_B'][-1]:.4f} m at the end, status {traj.status}{msg}"
+    )
+    print(f"wrote {out} and {meta}")
+    return 0
+
+
+def _summary_markdown(title, params, gains, scenario, settings, table) -> str:
+    return (
+        f"# {title}\n\n"
+        f"**Vehicle** l1 = {params.l1} m, h = {params.h} m, l2 = {params.l2} m\n\n"
+        f"**Gains** {_gains_line(gains)}\n\n"
+        f"**Scenario** {scenario.to_dict()}\n\n"
+        f"**Physics** {settings}\n\n"
+        f"```\n{table}\n```\n"
+    )
+
+
+def cmd_compare(a) -> int:
+    from compare.comparison import compare_models
+    from compare.provenance import write_json
+
+    params = _params(a)
+    gains = _gains(a, params)
+    scenario = _scenario(a)
+    steering = _steering(a, scenario, gains)
+    settings = _physics_settings(a)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        comp = compare_models(scenario, params, steering, settings)
+    for w in caught:
+        print(f"{PROG}: warning: {w.message}", file=sys.stderr)
+    table = comp.table()
+    print(f"gains: {_gains_line(gains)}; V = {scenario.speed} m/s, H = {scenario.lane_width} m")
+    print(table)
+    if a.json:
+        write_json(a.json, comp.to_dict())
+    rrd = a.rrd
+    if a.screenshot and not rrd:
+        rrd = str(Path(a.screenshot).with_suffix(".rrd"))
+    if rrd:
+        from compare.rerun_log import log_comparison
+
+        rec_id = (
+            f"compare-V{scenario.speed:g}-H{scenario.lane_width:g}-{scenario.start}"
+            f"-{settings.start}"
+        )
+        md = _summary_markdown(
+            "trailer-xval compare", params, gains, scenario, comp.physics_settings, table
+        )
+        log_comparison(rrd, comp.trajectories, recording_id=rec_id, summary_markdown=md)
+        print(f"wrote {rrd}")
+    if a.screenshot:
+        from compare.rerun_log import ScreenshotError, render_screenshot
+
+        try:
+            render_screenshot(rrd, a.screenshot)
+        except ScreenshotError as exc:
+            raise UserError(str(exc)) from None
+        print(f"wrote {a.screenshot}")
+    return 0
+
+
+def cmd_sweep(a) -> int:
+    from compare import sweep as sw
+    from compare.provenance import versions, write_json
+
+    params = _params(a)
+    gains = _gains(a, params)
+    for v in a.speeds:  # validate every speed before any run starts
+        _scenario(a, speed=v)
+    scenario = _scenario(a, speed=a.speeds[0])
+    steering = _steering(a, scenario, gains)
+    settings = _physics_settings(a)
+    from physics.urdf_gen import VehicleBuild
+
+    build = VehicleBuild()
+    out_json = Path(a.json) if a.json else None
+    out_csv = Path(a.csv) if a.csv else None
+    for path in (out_json, out_csv, a.rrd, a.plot):
+        if path:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+    done: list = []
+
+    def header():
+        return {
+            "params": params.to_dict(),
+            "gains": gains.to_dict(),
+            "steering": steering.to_dict(),
+            "scenario": {k: v for k, v in scenario.to_dict().items() if k != "speed"},
+            "speeds": list(a.speeds),
+            "tolerance": a.tolerance,
+            "physics_settings": settings.to_dict(),
+            "build": build.to_dict() if hasattr(build, "to_dict") else str(build),
+            "reference": "exact no-slip kinematic model (speed-invariant in s, computed once "
+            "per direction)",
+            "metric": "max cross-track deviation of A, B, D from the exact model (m)",
+            "versions": versions(),
+        }
+
+    def on_row(row, traj):  # results are written as they complete
+        done.append(row)
+        if out_csv:
+            sw.write_csv(out_csv, done)
+        if out_json:
+            write_json(
+                out_json, header() | {"complete": False, "runs": [r.to_dict() for r in done]}
+            )
+
+    res = sw.run_sweep(
+        a.speeds,
+        scenario,
+        params,
+        steering,
+        settings,
+        build,
+        tolerance=a.tolerance,
+        jobs=a.jobs,
+        on_row=on_row,
+        progress=not a.no_progress,
+    )
+    print(
+        f"physics vs exact kinematic model, max cross-track deviation; gains "
+        f"{_gains_line(gains)}; start {scenario.start}, physics start {settings.start}, "
+        f"friction {settings.friction}, contact stiffness {settings.contact_stiffness:g}, "
+        f"time step {settings.time_step:.6g} s"
+    )
+    print(sw.table(res.rows))
+    print(res.limit.line())
+    if out_json:
+        lo, hi = res.limit.lo, res.limit.hi
+        bracketing = [
+            r.to_dict()
+            for r in sorted(res.rows, key=lambda r: r.speed)
+            if lo is not None and hi is not None and lo <= r.speed <= hi
+        ]
+        write_json(
+            out_json,
+            header()
+            | {
+                "complete": True,
+                "grid": [r.to_dict() for r in res.grid],
+                "bisection": [r.to_dict() for r in res.bisection],
+                "bracketing_runs": bracketing,
+                "limit": res.limit.to_dict(),
+            },
+        )
+        print(f"wrote {out_json}")
+    if out_csv:
+        print(f"wrote {out_csv}")
+    if a.rrd:
+        from compare.rerun_log import log_sweep
+
+        md = _summary_markdown(
+            "trailer-xval sweep",
+            params,
+            gains,
+            scenario,
+            settings.to_dict(),
+            sw.table(res.rows) + "\n" + res.limit.line(),
+        )
+        exact = res.exact.get(1.0) or next(iter(res.exact.values()))
+        log_sweep(
+            a.rrd,
+            exact,
+            res.physics,
+            recording_id=f"sweep-H{scenario.lane_width:g}-{scenario.start}-{settings.start}",
+            summary_markdown=md,
+        )
+        print(f"wrote {a.rrd}")
+    if a.plot:
+        from compare.plot import plot_sweep
+
+        plot_sweep(res, a.plot)
+        print(f"wrote {a.plot}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from compare.sweep import DEFAULT_SPEEDS, DEFAULT_TOLERANCE
+
+    p = _Parser(
+        prog=PROG, description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    an = sub.add_parser("analyze", help="poles, transfer functions, Cardan roots, stability")
+    an.add_argument("--speed", type=nonzero_float, default=0.22, help="V, m/s")
+    _add_vehicle(an)
+    _add_gains(an)
+    an.add_argument("--json", metavar="FILE", help="write the analysis as JSON ('-': stdout)")
+    an.set_defaults(func=cmd_analyze)
+
+    si = sub.add_parser("simulate", help="run one model and write its trajectory as CSV")
+    si.add_argument("--model", choices=("linear", "exact", "physics"), required=True)
+    _add_scenario(si)
+    _add_vehicle(si)
+    _add_gains(si)
+    _add_physics(si)
+    si.add_argument(
+        "--out",
+        required=True,
+        metavar="FILE.csv",
+        help="CSV of the channels; the metadata goes to FILE.json beside it",
+    )
+    si.set_defaults(func=cmd_simulate)
+
+    co = sub.add_parser("compare", help="linear, exact and physics on one scenario")
+    _add_scenario(co)
+    _add_vehicle(co)
+    _add_gains(co)
+    _add_physics(co)
+    co.add_argument("--rrd", metavar="FILE.rrd", help="write a Rerun recording")
+    co.add_argument("--json", metavar="FILE", help="write the metrics as JSON")
+    co.add_argument(
+        "--screenshot",
+        metavar="FILE.png",
+        help="render the recording to a PNG (needs a Vulkan driver)",
+    )
+    co.set_defaults(func=cmd_compare)
+
+    sw = sub.add_parser("sweep", help="physics vs exact over speed; find the limit speed")
+    sw.add_argument(
+        "--speeds",
+        nargs="+",
+        type=nonzero_float,
+        default=list(DEFAULT_SPEEDS),
+        metavar="V",
+        help="speeds, m/s",
+    )
+    sw.add_argument(
+        "--tolerance",
+        type=positive_float,
+        default=DEFAULT_TOLERANCE,
+        help="max cross-track deviation allowed, m",
+    )
+    sw.add_argument(
+        "--jobs", type=positive_int, default=None, help="worker processes (default: the CPU count)"
+    )
+    sw.add_argument(
+        "--rrd",
+        default="out/sweep.rrd",
+        metavar="FILE.rrd",
+        help="Rerun recording (default out/sweep.rrd; '' for none)",
+    )
+    sw.add_argument(
+        "--json",
+        default="out/sweep.json",
+        metavar="FILE",
+        help="results as JSON (default out/sweep.json; '' for none)",
+    )
+    sw.add_argument(
+        "--csv",
+        default="out/sweep.csv",
+        metavar="FILE",
+        help="one row per run (default out/sweep.csv; '' for none)",
+    )
+    sw.add_argument(
+        "--plot",
+        default=None,
+        metavar="FILE.png",
+        help="deviation against speed (needs the plot extra)",
+    )
+    sw.add_argument("--no-progress", action="store_true", help="no progress bar")
+    _add_scenario(sw, speed_option=False)
+    _add_vehicle(sw)
+    _add_gains(sw)
+    _add_physics(sw)
+    sw.set_defaults(func=cmd_sweep)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of ``trailer-xval``; returns the exit code."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except (UserError, ValueError) as exc:
+        print(f"{PROG} {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

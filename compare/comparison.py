@@ -1,0 +1,202 @@
+"""Three-way comparison: the linear model, the exact no-slip model and the rigid body.
+
+Two assumptions are in play (ERRATA point 7), so three pairs are compared:
+
+* ``linear/exact``: the small-angle assumption (Table 1 against sin/cos/tan);
+* ``exact/physics``: the no-slip (slow-speed) assumption, against the rigid body;
+* ``linear/physics``: the seed's model against the rigid body.
+
+For a pair ``a/b`` the cross-track deviation is symmetric and the along-track lag is that
+of ``a`` behind ``b`` (see :mod:`compare.metrics`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from compare.metrics import (
+    CrossTrack,
+    channel_difference,
+    cross_track,
+    overshoot,
+    settling_distance,
+)
+from compare.provenance import versions
+from kinematic.driver import Steering
+from kinematic.exact import simulate_exact
+from kinematic.linear import simulate_linear
+from kinematic.params import Scenario, VehicleParams
+from kinematic.trajectory import Trajectory
+
+__all__ = ["PAIRS", "POINTS", "Comparison", "PairMetrics", "compare_models", "compare_trajectories"]
+
+PAIRS = (("linear", "exact"), ("exact", "physics"), ("linear", "physics"))
+POINTS = ("A", "B", "D")
+
+
+@dataclass(frozen=True)
+class PairMetrics:
+    """How far two trajectories are apart.
+
+    Attributes
+    ----------
+    a, b : str
+        Model names; ``lag`` is that of a behind b.
+    cross_track : dict of str to CrossTrack
+        Per point A, B, D.
+    max_dtheta, max_dbeta : float
+        Max |difference| of heading and trailer angle at equal s, rad.
+    final_dy_B : float
+        y_B of a minus y_B of b at the end of the run (each model's last sample), m.
+    """
+
+    a: str
+    b: str
+    cross_track: dict[str, CrossTrack]
+    max_dtheta: float
+    max_dbeta: float
+    final_dy_B: float
+
+    @property
+    def label(self) -> str:
+        return f"{self.a}/{self.b}"
+
+    @property
+    def worst(self) -> float:
+        """Largest max cross-track deviation over A, B, D, m."""
+        return max(ct.max for ct in self.cross_track.values())
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "a": self.a,
+            "b": self.b,
+            "cross_track": {p: ct.to_dict() for p, ct in self.cross_track.items()},
+            "worst_max": self.worst,
+            "max_dtheta": self.max_dtheta,
+            "max_dbeta": self.max_dbeta,
+            "final_dy_B": self.final_dy_B,
+        }
+
+
+def pair_metrics(a: Trajectory, b: Trajectory, points=POINTS) -> PairMetrics:
+    """Cross-track deviation of A, B, D and the angle differences between two runs."""
+    return PairMetrics(
+        a=a.model,
+        b=b.model,
+        cross_track={p: cross_track(a, b, p) for p in points},
+        max_dtheta=channel_difference(a, b, "theta"),
+        max_dbeta=channel_difference(a, b, "beta"),
+        final_dy_B=float(a["y_B"][-1] - b["y_B"][-1]),
+    )
+
+
+@dataclass
+class Comparison:
+    """Trajectories of the models on one scenario and the metrics between them."""
+
+    scenario: Scenario
+    params: VehicleParams
+    trajectories: dict[str, Trajectory]
+    pairs: dict[str, PairMetrics]
+    physics_settings: dict[str, Any] = field(default_factory=dict)
+
+    def response(self) -> dict[str, dict[str, float | None]]:
+        """Overshoot of y_B past H and settling distance (1 % of H) per model."""
+        h = self.scenario.lane_width
+        return {
+            name: {"overshoot": overshoot(tr, h), "settling_distance": settling_distance(tr, h)}
+            for name, tr in self.trajectories.items()
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        any_traj = next(iter(self.trajectories.values()))
+        return {
+            "params": self.params.to_dict(),
+            "scenario": self.scenario.to_dict(),
+            "steering": any_traj.steering,
+            "physics_settings": self.physics_settings,
+            "status": {
+                n: {"status": t.status, "message": t.message, "flags": t.flags}
+                for n, t in self.trajectories.items()
+            },
+            "pairs": {label: pm.to_dict() for label, pm in self.pairs.items()},
+            "response": self.response(),
+            "versions": versions(),
+        }
+
+    def table(self) -> str:
+        """The metric table printed by ``trailer-xval compare``."""
+        lines = [
+            f"{'pair':<16} {'pt':<2} {'max (m)':>9} {'rms (m)':>9} {'at s (m)':>9} {'lag (m)':>8}",
+        ]
+        for label, pm in self.pairs.items():
+            for p, ct in pm.cross_track.items():
+                lines.append(
+                    f"{label:<16} {p:<2} {ct.max:9.4f} {ct.rms:9.4f} {ct.s_at_max:9.2f} "
+                    f"{ct.lag_max:8.3f}"
+                )
+            lines.append(
+                f"{'':<16} max |dtheta| {math.degrees(pm.max_dtheta):.3f} deg, "
+                f"max |dbeta| {math.degrees(pm.max_dbeta):.3f} deg, "
+                f"final dy_B {pm.final_dy_B:+.4f} m"
+            )
+        for name, r in self.response().items():
+            settle = r["settling_distance"]
+            settle_txt = "not settled" if settle is None else f"{settle:.2f} m"
+            status = self.trajectories[name].status
+            lines.append(
+                f"{name:<8} overshoot {r['overshoot']:.4f} m, settling (1 % of H) {settle_txt}, "
+                f"status {status}"
+            )
+        return "\n".join(lines)
+
+
+def compare_trajectories(
+    scenario: Scenario,
+    params: VehicleParams,
+    trajectories: dict[str, Trajectory],
+    physics_settings: dict[str, Any] | None = None,
+) -> Comparison:
+    """Metrics for every pair of :data:`PAIRS` whose two models are present."""
+    pairs = {
+        f"{a}/{b}": pair_metrics(trajectories[a], trajectories[b])
+        for a, b in PAIRS
+        if a in trajectories and b in trajectories
+    }
+    return Comparison(scenario, params, trajectories, pairs, physics_settings or {})
+
+
+def compare_models(
+    scenario: Scenario,
+    params: VehicleParams,
+    steering: Steering,
+    physics_settings=None,
+    build=None,
+) -> Comparison:
+    """Run the linear, exact and physics models on one scenario with one driver.
+
+    Parameters
+    ----------
+    scenario, params, steering
+        The run; ``steering`` is the same object for all three models.
+    physics_settings : physics.sim.PhysicsSettings, optional
+        Engine settings (defaults if None).
+    build : physics.urdf_gen.VehicleBuild, optional
+        Masses and sizes of the rigid body (defaults if None).
+    """
+    from physics.sim import PhysicsSettings, simulate_physics
+
+    from physics.urdf_gen import VehicleBuild
+
+    settings = physics_settings or PhysicsSettings()
+    build = build or VehicleBuild()
+    trajectories = {
+        "linear": simulate_linear(scenario, params, steering),
+        "exact": simulate_exact(scenario, params, steering),
+        "physics": simulate_physics(scenario, params, steering, settings, build),
+    }
+    return compare_trajectories(
+        scenario, params, trajectories, physics_settings=trajectories["physics"].settings
+    )
