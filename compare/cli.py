@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import re
 import sys
 import warnings
 from pathlib import Path
@@ -17,6 +18,8 @@ from pathlib import Path
 __all__ = ["main"]
 
 PROG = "trailer-xval"
+_REAL = r"(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
+_NEGATIVE_NUMBER = rf"^-{_REAL}(j|[-+]{_REAL}j)?$"
 
 
 class UserError(Exception):
@@ -24,7 +27,14 @@ class UserError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse, but an error is one line on stderr and exit code 2 (no usage dump)."""
+    """argparse, but an error is one line on stderr and exit code 2 (no usage dump).
+
+    Values such as ``-0.2+0.1j`` (a complex pole) are taken as values, not options.
+    """
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = re.compile(_NEGATIVE_NUMBER)
 
     def error(self, message: str):  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message}\n")

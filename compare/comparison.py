@@ -187,7 +187,6 @@ def compare_models(
         Masses and sizes of the rigid body (defaults if None).
     """
     from physics.sim import PhysicsSettings, simulate_physics
-
     from physics.urdf_gen import VehicleBuild
 
     settings = physics_settings or PhysicsSettings()

@@ -278,7 +278,6 @@ def run_sweep(
         Called in the main process with each row (and its trajectory) as it completes.
     """
     from physics.sim import PhysicsSettings
-
     from physics.urdf_gen import VehicleBuild
 
     settings = physics_settings or PhysicsSettings()

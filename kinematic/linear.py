@@ -23,7 +23,7 @@ from scipy.linalg import expm
 
 from kinematic.driver import HODFDriver, OpenLoopSteering, Steering
 from kinematic.params import Scenario, VehicleParams
-from kinematic.trajectory import Trajectory
+from kinematic.trajectory import STATUS_OK, Trajectory
 
 __all__ = [
     "LinearModel",
@@ -37,6 +37,8 @@ __all__ = [
 
 IVP_RTOL = 1e-10
 IVP_ATOL = 1e-12
+#: A state (rad or m) past this ends a linear run with status "diverged" (unstable gains).
+DIVERGED = 1e6
 
 
 class SteerLimitWarning(UserWarning):
@@ -320,6 +322,16 @@ def simulate_linear(
         x = sol.y.T
         settings = {"method": "solve_ivp DOP853", "rtol": IVP_RTOL, "atol": IVP_ATOL}
 
+    status, message = STATUS_OK, ""
+    diverged = np.nonzero(~np.all(np.abs(x) <= DIVERGED, axis=1))[0]
+    if len(diverged):  # unstable gains: keep the run up to where it leaves any sane range
+        cut = max(1, int(diverged[0]))
+        x, s, t = x[:cut], s[:cut], t[:cut]
+        status = "diverged"
+        message = (
+            f"linear model diverged: a state passed {DIVERGED:g} (rad or m) at "
+            f"s = {s[-1]:.3f} m; the run was cut there"
+        )
     theta, y_b, beta = x[:, 0], x[:, 1], x[:, 2]
     y_a = y_b + params.l1 * theta
     y_d = y_b - (params.h + params.l2) * theta - params.l2 * beta
@@ -346,22 +358,24 @@ def simulate_linear(
     }
     peak = float(np.max(np.abs(alpha)))
     exceeded = peak > steering.steer_limit
-    message = ""
     if exceeded:
         message = (
-            f"linear model: |alpha| reached {math.degrees(peak):.1f} deg, past the steering "
-            f"limit {math.degrees(steering.steer_limit):.1f} deg "
-            "(the linear model does not saturate)"
+            message
+            + ("; " if message else "")
+            + (
+                f"linear model: |alpha| reached {math.degrees(peak):.1f} deg, past the steering "
+                f"limit {math.degrees(steering.steer_limit):.1f} deg "
+                "(the linear model does not saturate)"
+            )
         )
         warnings.warn(message, SteerLimitWarning, stacklevel=2)
-    if not np.all(np.isfinite(x)):
-        raise RuntimeError("linear model produced non-finite values")
     return Trajectory(
         channels=channels,
         model="linear",
         params=params,
         scenario=scenario.to_dict(),
         steering=steering.to_dict(),
+        status=status,
         message=message,
         flags={"steer_limit_exceeded": bool(exceeded)},
         settings=settings,
