@@ -249,6 +249,25 @@ class LinearModel:
         return closed_loop_char_poly(self.params, k1, k2, k3, self.speed)
 
 
+def _recurrence(phi: np.ndarray, z0: np.ndarray, count: int, block: int = 64) -> np.ndarray:
+    """``z_k = phi^k z0`` for k < count, as the recurrence ``z_{k+1} = phi z_k`` evaluated in
+    blocks: the powers ``phi^i`` (i < block) and the block starts ``phi^(block j) z0`` are
+    built by repeated multiplication, then combined in one vectorised product. Same
+    products as the plain recurrence, without a Python loop per sample."""
+    powers = np.empty((block, *phi.shape))
+    powers[0] = np.eye(len(phi))
+    for i in range(1, block):
+        powers[i] = phi @ powers[i - 1]
+    step = phi @ powers[-1]  # phi^block
+    n_blocks = -(-count // block)
+    starts = np.empty((n_blocks, len(z0)))
+    starts[0] = z0
+    for j in range(1, n_blocks):
+        starts[j] = step @ starts[j - 1]
+    z = np.einsum("ikl,jl->jik", powers, starts).reshape(-1, len(z0))
+    return z[:count]
+
+
 def simulate_linear(
     scenario: Scenario,
     params: VehicleParams,
@@ -297,11 +316,7 @@ def simulate_linear(
         m[:3, :3] = a_cl
         m[:3, 3] = b
         phi = expm(m * (t[1] - t[0]))  # computed once for the uniform grid
-        z = np.empty((n + 1, 4))
-        z[0] = [*x0, 1.0]
-        for i in range(n):
-            z[i + 1] = phi @ z[i]
-        x = z[:, :3]
+        x = _recurrence(phi, np.array([*x0, 1.0]), n + 1)[:, :3]
         settings = {"method": "closed-form (matrix exponential recurrence)"}
     else:
         if is_driver:
@@ -335,12 +350,15 @@ def simulate_linear(
     theta, y_b, beta = x[:, 0], x[:, 1], x[:, 2]
     y_a = y_b + params.l1 * theta
     y_d = y_b - (params.h + params.l2) * theta - params.l2 * beta
-    alpha = np.array(
-        [
-            steering.unsaturated(si, th, be, ya, yb, yd)
-            for si, th, be, ya, yb, yd in zip(s, theta, beta, y_a, y_b, y_d, strict=True)
-        ]
-    )
+    if is_driver:  # Eq. (5) on the whole run at once (unsaturated: the linear model)
+        ramp = (
+            np.ones_like(s)
+            if steering.ramp_distance is None
+            else np.minimum(1.0, np.abs(s) / steering.ramp_distance)
+        )
+        alpha = ramp * (x @ k + u0)
+    else:
+        alpha = np.array([steering.unsaturated(si, 0, 0, 0, 0, 0) for si in s])
     channels = {
         "t": t,
         "s": s,

@@ -1,0 +1,162 @@
+"""The trailer-xval CLI through main(argv): every subcommand, and bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from kinematic import HODFDriver, Scenario, Trajectory, VehicleParams, default_gains
+from kinematic.exact import simulate_exact
+
+
+def _key(z: complex):
+    return (z.real, z.imag)
+
+
+def run(argv, capsys):
+    code = main(argv)
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_analyze_json_has_the_documented_keys_and_values(capsys):
+    code, out, _ = run(["analyze", "--json", "-"], capsys)
+    assert code == 0
+    res = json.loads(out)
+    for key in ("char_poly", "roots", "stable", "open_loop_poles", "gains", "versions"):
+        assert key in res
+    # Table 2 at V = 0.22 with the default design: l1 l2 = 2.112 leading coefficient.
+    assert res["char_poly"][0] == pytest.approx(1.32 * 1.60, rel=1e-12)
+    # Triple pole at -0.25 1/m: every root is -0.25 V = -0.055 1/s, to the 1e-4 relative
+    # accuracy a triple root allows (cube root of machine precision).
+    for re, im in res["roots"]:
+        assert re == pytest.approx(-0.055, abs=1e-5)
+        assert abs(im) < 1e-5
+    assert res["stable"] is True
+    assert res["gains"]["K2"] == pytest.approx(-0.033, abs=1e-12)
+    assert [p[0] for p in res["open_loop_poles"]] == pytest.approx([0, 0, -0.22 / 1.6])
+
+
+def test_analyze_reverse_reports_unstable_not_an_error(capsys):
+    code, out, _ = run(["analyze", "--speed", "-0.22"], capsys)
+    assert code == 0
+    assert "closed loop: UNSTABLE" in out
+    assert "UNSTABLE (jackknife)" in out
+
+
+def test_analyze_poles_accepts_a_complex_pair(tmp_path, capsys):
+    path = tmp_path / "a.json"
+    code, _, _ = run(
+        [
+            "analyze",
+            "--speed",
+            "1",
+            "--poles",
+            "-0.2+0.1j",
+            "-0.2-0.1j",
+            "-0.3",
+            "--json",
+            str(path),
+        ],
+        capsys,
+    )
+    assert code == 0
+    roots = sorted((complex(*r) for r in json.loads(path.read_text())["roots"]), key=_key)
+    want = sorted([-0.3 + 0j, -0.2 + 0.1j, -0.2 - 0.1j], key=_key)
+    # At V = 1 m/s the time-domain roots equal the distance-domain poles (1e-12: round-off).
+    assert np.allclose(roots, want, atol=1e-12)
+
+
+@pytest.mark.parametrize("model", ["linear", "exact"])
+def test_simulate_writes_csv_and_json_that_read_back(model, tmp_path, capsys):
+    out = tmp_path / f"{model}.csv"
+    code, _stdout, _ = run(
+        ["simulate", "--model", model, "--distance", "20", "--out", str(out)], capsys
+    )
+    assert code == 0
+    traj = Trajectory.read_csv(out)
+    assert traj.model == model
+    assert traj["s"][-1] == pytest.approx(20.0, abs=1e-12)
+    assert traj.scenario["distance"] == 20.0
+    # Eq. (6): alpha(0) = K2 (y_B(0) - H) = -0.033 * -6 = 0.198 rad.
+    assert traj["alpha"][0] == pytest.approx(0.198, abs=1e-12)
+    if model == "exact":
+        ref = simulate_exact(
+            Scenario(distance=20.0),
+            VehicleParams(),
+            HODFDriver.for_scenario(Scenario(), default_gains(VehicleParams())),
+        )
+        assert np.array_equal(traj["y_B"], ref["y_B"])  # CSV written at repr precision
+
+
+def test_simulate_angles_are_degrees_on_the_command_line(tmp_path, capsys):
+    out = tmp_path / "o.csv"
+    code, _, _ = run(
+        [
+            "simulate",
+            "--model",
+            "exact",
+            "--open-loop-steer",
+            "10",
+            "--distance",
+            "1",
+            "--beta0",
+            "20",
+            "--out",
+            str(out),
+        ],
+        capsys,
+    )
+    assert code == 0
+    traj = Trajectory.read_csv(out)
+    assert traj["alpha"][0] == pytest.approx(math.radians(10), abs=1e-15)
+    assert traj["beta"][0] == pytest.approx(math.radians(20), abs=1e-15)
+
+
+def test_simulate_unstable_gains_warn_and_still_write(tmp_path, capsys):
+    out = tmp_path / "u.csv"
+    code, _, err = run(
+        ["simulate", "--model", "linear", "--gains", "1", "1", "1", "--out", str(out)], capsys
+    )
+    assert code == 0
+    assert "unstable" in err
+    traj = Trajectory.read_csv(out)
+    assert traj.status == "diverged"
+    assert np.all(np.isfinite(traj["y_B"]))
+
+
+@pytest.mark.parametrize(
+    ("argv", "needle"),
+    [
+        (["simulate", "--model", "linear", "--l1", "-1", "--out", "x.csv"], "--l1"),
+        (["simulate", "--model", "exact", "--speed", "0", "--out", "x.csv"], "--speed"),
+        (["simulate", "--model", "exact", "--speed", "abc", "--out", "x.csv"], "abc"),
+        (["simulate", "--model", "bogus", "--out", "x.csv"], "bogus"),
+        (["simulate", "--model", "exact", "--speed", "99", "--out", "x.csv"], "speed = 99"),
+        (["simulate", "--model", "exact", "--beta0", "95", "--out", "x.csv"], "beta0"),
+        (["simulate", "--model", "exact", "--friction", "2", "--out", "x.csv"], "--friction"),
+        (["analyze", "--poles", "-0.2+0.1j", "-0.2-0.3j", "-0.3"], "conjugate pair"),
+        (["analyze", "--poles", "-0.2", "x", "-0.3"], "'x'"),
+        (["analyze", "--steer"], "--steer"),
+        (["sweep", "--speeds", "1", "nan"], "nan"),
+        (["sweep", "--jobs", "0"], "--jobs"),
+        (["compare", "--distance", "-5"], "--distance"),
+        (["frobnicate"], "frobnicate"),
+    ],
+)
+def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(SystemExit) as exc:
+        code = main(argv)
+        raise SystemExit(code)
+    assert exc.value.code == 2
+    _out, err = capsys.readouterr()
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert needle in lines[0]
+    assert "Traceback" not in err
+    assert not list(tmp_path.iterdir())  # nothing written on bad input
