@@ -459,8 +459,8 @@ def cmd_sweep(a) -> int:
         lo, hi = res.limit.lo, res.limit.hi
         bracketing = [
             r.to_dict()
-            for r in sorted(res.rows, key=lambda r: r.speed)
-            if lo is not None and hi is not None and lo <= r.speed <= hi
+            for r in sorted(res.rows, key=lambda r: abs(r.speed))
+            if lo is not None and hi is not None and min(lo, hi) <= r.speed <= max(lo, hi)
         ]
         write_json(
             out_json,

@@ -123,16 +123,18 @@ class LimitSpeed:
     max_speed: float
 
     def line(self) -> str:
+        """The one line printed by ``trailer-xval sweep`` (speeds as |V|; reverse said)."""
+        rev = " in reverse" if any(v is not None and v < 0 for v in (self.lo, self.hi)) else ""
         if not self.reached:
-            return f"limit speed: not reached up to {self.max_speed:.2f} m/s"
+            return f"limit speed: not reached up to {self.max_speed:.2f} m/s{rev}"
         if self.lo is None:
             return (
-                f"limit speed: below {self.hi:.2f} m/s (tolerance {self.tolerance:.3f} m, "
-                "exceeded at the slowest speed tried)"
+                f"limit speed: below {abs(self.hi):.2f} m/s{rev} (tolerance "
+                f"{self.tolerance:.3f} m, exceeded at the slowest speed tried)"
             )
         return (
-            f"limit speed: {self.speed:.2f} m/s (tolerance {self.tolerance:.3f} m, "
-            f"between {self.lo:.2f} and {self.hi:.2f} m/s)"
+            f"limit speed: {abs(self.speed):.2f} m/s{rev} (tolerance {self.tolerance:.3f} m, "
+            f"between {abs(self.lo):.2f} and {abs(self.hi):.2f} m/s)"
         )
 
     def to_dict(self) -> dict[str, Any]:
@@ -327,12 +329,12 @@ def run_sweep(
     try:
         run_batch(list(speeds), "grid")
         lo, hi = find_limit(rows, tolerance)
-        while bisect and lo is not None and hi is not None and hi.speed - lo.speed > BRACKET:
+        while bisect and lo is not None and hi is not None and abs(hi.speed - lo.speed) > BRACKET:
             k = jobs
             mids = [lo.speed + (hi.speed - lo.speed) * (j + 1) / (k + 1) for j in range(k)]
             bar.total += len(mids)
             bar.refresh()
-            new = sorted(run_batch(mids, "bisection"), key=lambda r: r.speed)
+            new = sorted(run_batch(mids, "bisection"), key=lambda r: abs(r.speed))
             for r in new:  # the first failing point of the k-section becomes the new hi
                 if r.exceeds(tolerance):
                     hi = r

@@ -1,0 +1,125 @@
+"""Golden figures for the regression tests across speeds, and the command that makes them.
+
+Regenerate (after an intended change, and say why in the commit message)::
+
+    .venv/bin/python -m compare.regression --write tests/golden/regression.json
+
+The file holds, for the default lane change at each of :data:`GOLDEN_SPEEDS`, the max and
+RMS cross-track deviation of A, B and D for the three pairs, the peak slip angles, the peak
+lateral acceleration and the run status; the limit speed of the default sweep at the
+default tolerance; and the settings and versions that produced them.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+from typing import Any
+
+from compare.comparison import PAIRS, POINTS, compare_models
+from compare.provenance import versions, write_json
+from compare.sweep import DEFAULT_SPEEDS, DEFAULT_TOLERANCE, run_sweep
+from kinematic.driver import HODFDriver, default_gains
+from kinematic.params import Scenario, VehicleParams
+
+__all__ = ["GOLDEN_SPEEDS", "REGEN_COMMAND", "golden_case", "golden_document", "golden_limit"]
+
+GOLDEN_SPEEDS = (0.22, 0.5, 1.0, 2.0, 4.0, 6.0, 8.0)
+REGEN_COMMAND = ".venv/bin/python -m compare.regression --write tests/golden/regression.json"
+
+
+def _setup(speed: float):
+    from physics.sim import PhysicsSettings
+    from physics.urdf_gen import VehicleBuild
+
+    params = VehicleParams()
+    scenario = Scenario(speed=speed)
+    driver = HODFDriver.for_scenario(scenario, default_gains(params))
+    return scenario, params, driver, PhysicsSettings(), VehicleBuild()
+
+
+def golden_case(speed: float) -> dict[str, Any]:
+    """The figures of one speed: what the golden file stores and the test recomputes."""
+    scenario, params, driver, settings, build = _setup(speed)
+    comp = compare_models(scenario, params, driver, settings, build)
+    phys = comp.trajectories["physics"]
+
+    def peak(name: str, scale: float = 1.0) -> float:
+        return float(abs(phys.extra[name]).max()) * scale
+
+    deg = 180.0 / math.pi
+    return {
+        "pairs": {
+            f"{a}/{b}": {
+                p: {
+                    "max": comp.pairs[f"{a}/{b}"].cross_track[p].max,
+                    "rms": comp.pairs[f"{a}/{b}"].cross_track[p].rms,
+                }
+                for p in POINTS
+            }
+            for a, b in PAIRS
+        },
+        "peak_slip_deg": {
+            "front": peak("slip_front", deg),
+            "rear": peak("slip_rear", deg),
+            "trailer": peak("slip_trailer", deg),
+        },
+        "peak_ay": peak("ay_B"),
+        "status": phys.status,
+    }
+
+
+def golden_limit(jobs: int | None = None) -> dict[str, Any]:
+    """The limit speed of the default sweep (default speeds and tolerance)."""
+    scenario, params, driver, settings, build = _setup(DEFAULT_SPEEDS[0])
+    res = run_sweep(
+        DEFAULT_SPEEDS,
+        scenario,
+        params,
+        driver,
+        settings,
+        build,
+        tolerance=DEFAULT_TOLERANCE,
+        jobs=jobs,
+        progress=False,
+    )
+    return dataclasses.asdict(res.limit)
+
+
+def golden_document(jobs: int | None = None) -> dict[str, Any]:
+    scenario, params, driver, settings, build = _setup(GOLDEN_SPEEDS[0])
+    return {
+        "regenerate": REGEN_COMMAND,
+        "scenario": {k: v for k, v in scenario.to_dict().items() if k != "speed"},
+        "params": params.to_dict(),
+        "gains": driver.gains.to_dict(),
+        "physics_settings": settings.to_dict(),
+        "build": build.to_dict(),
+        "metric": "cross-track deviation (compare/metrics.py), m",
+        "speeds": {repr(v): golden_case(v) for v in GOLDEN_SPEEDS},
+        "limit": golden_limit(jobs),
+        "versions": versions(),
+    }
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m compare.regression",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument(
+        "--write", metavar="FILE", default="-", help="where to write the golden JSON ('-': stdout)"
+    )
+    ap.add_argument("--jobs", type=int, default=None, help="processes for the limit sweep")
+    args = ap.parse_args(argv)
+    write_json(args.write, golden_document(args.jobs))
+    if args.write != "-":
+        print(f"wrote {args.write}", file=sys.stderr)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

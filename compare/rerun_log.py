@@ -1,0 +1,703 @@
+"""Rerun recordings of a comparison or a speed sweep, and headless screenshots of them.
+
+This is the only module of the project that imports ``rerun`` (rerun-sdk 0.41); it does so
+at import time, so import it only where a recording is written (``import rerun`` costs about
+0.4 s). Facts about the 0.41 API are in ``../shared/notes/rerun-0.41.md``.
+
+Layout of a recording (application id ``tractor-trailer-xval``)
+---------------------------------------------------------------
+Models are keyed by name: ``linear``, ``exact``, ``physics`` in a comparison; ``exact`` and
+``physics_v<speed>`` (e.g. ``physics_v4.00``) in a sweep.
+
+``/world``                              ``ViewCoordinates.RIGHT_HAND_Z_UP`` (static)
+``/world/ground``                       ground grid, 3D line strips (static)
+``/world/<model>/path/{A,B,D}``         path of A, B, D, 3D line strip at z = 0 (static)
+``/world/<model>/tractor``              ``Transform3D`` per sample: origin B, x along theta
+``/world/<model>/tractor/body``         ``Boxes3D`` (static, tractor frame), C to past A
+``/world/<model>/tractor/hitch``        ``Points3D`` (static, tractor frame) at C = (-h, 0, z)
+``/world/<model>/trailer``              ``Transform3D`` per sample: origin the model's C,
+                                        x along theta + beta
+``/world/<model>/trailer/body``         ``Boxes3D`` (static, trailer frame), C to past D
+``/world/<model>/trailer/hitch``        ``Points3D`` (static, trailer frame) at (0, 0, z)
+``/top/<model>``                        ``Transform3D`` scale (1, -1, 1) (static) so that
+                                        the 2D view (y down on screen) shows y upwards
+``/top/<model>/path/{A,B,D}``           the same paths, 2D line strips (static)
+``/top/<model>/vehicle``                ``Points2D`` A, B, C, D per sample
+``/plots/<channel>/<model>``            ``Scalars`` per sample for ``alpha``, ``theta``,
+                                        ``beta``, ``y_B`` and every entry of
+                                        ``Trajectory.extra`` (``alpha_actual``,
+                                        ``slip_front``, ``ay_B``, ``load_<wheel>``, ...)
+``/plots/deviation/<pair>/<point>``     ``Scalars``: cross-track deviation profile, m
+``/summary``                            ``TextDocument`` (markdown, static)
+
+Every temporal column carries two timelines: ``sim_time`` (duration, s) and ``distance``
+(sequence, the signed travel s of B in integer millimetres), so that runs at different
+speeds line up in space. Every sample is logged (no decimation): ``send_columns`` writes
+100k rows in about 20 ms.
+
+The trailer is placed at the model's own hitch point C and the tractor at its rear axle B,
+so the two logged hitch points coincide exactly when the model's C lies ``h`` behind B on
+the tractor's axis (true by construction for the kinematic models; for the rigid body it
+shows the hitch joint's own error).
+"""
+
+from __future__ import annotations
+
+import ctypes.util
+import glob
+import importlib.util
+import itertools
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import tempfile
+import time
+from collections.abc import Mapping
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from compare.metrics import deviation_profile
+from kinematic.trajectory import Trajectory
+
+__all__ = [
+    "APPLICATION_ID",
+    "ScreenshotError",
+    "log_comparison",
+    "log_sweep",
+    "render_screenshot",
+    "sweep_name",
+    "vulkan_available",
+]
+
+APPLICATION_ID = "tractor-trailer-xval"
+POINTS = ("A", "B", "D")  # points whose paths and deviations are logged
+MODEL_ORDER = ("linear", "exact", "physics")  # canonical order of a comparison's pairs
+
+#: One colour per model (RGB); sweep runs get a ramp (see ``_sweep_colour``).
+MODEL_COLOURS = {
+    "linear": (230, 140, 30),
+    "exact": (40, 120, 230),
+    "physics": (40, 180, 80),
+}
+_FALLBACK_COLOURS = ((200, 60, 200), (120, 120, 120), (200, 200, 40), (60, 200, 200))
+POINT_SHADE = {"A": 1.25, "B": 1.0, "D": 0.7}  # brightness of a deviation line by point
+
+# Box proportions, as fractions of the wheelbase l1 (the seed gives no body dimensions).
+_WIDTH = 0.55  # body width
+_CLEARANCE = 0.08  # ground to the underside of a body
+_HEIGHT = 0.35  # body height
+_FRONT_OVERHANG = 0.12  # tractor body ahead of A
+_REAR_OVERHANG = 0.12  # trailer body behind D, as a fraction of l2
+
+
+class ScreenshotError(RuntimeError):
+    """Rendering an .rrd file to a PNG failed; the message is one line saying why."""
+
+
+# -- helpers ------------------------------------------------------------------------------
+def sweep_name(speed: float) -> str:
+    """Entity subtree name of a sweep's physics run at ``speed`` m/s: ``physics_v4.00``."""
+    return f"physics_v{speed:.2f}"
+
+
+def _colour(name: str, index: int) -> tuple[int, int, int]:
+    return MODEL_COLOURS.get(name, _FALLBACK_COLOURS[index % len(_FALLBACK_COLOURS)])
+
+
+def _sweep_colour(i: int, n: int) -> tuple[int, int, int]:
+    """Green (slowest) to red (fastest)."""
+    f = i / max(n - 1, 1)
+    return (int(40 + 190 * f), int(180 - 130 * f), int(80 - 40 * f))
+
+
+def _shade(rgb: tuple[int, int, int], k: float) -> tuple[int, int, int]:
+    return tuple(int(min(255, max(0, round(c * k)))) for c in rgb)
+
+
+def _indexes(t: np.ndarray, s: np.ndarray) -> list[rr.TimeColumn]:
+    """The two timelines of every temporal column."""
+    return [
+        rr.TimeColumn("sim_time", duration=np.asarray(t, dtype=np.float64)),
+        rr.TimeColumn("distance", sequence=np.rint(np.asarray(s) * 1000.0).astype(np.int64)),
+    ]
+
+
+def _yaw_quaternions(yaw: np.ndarray) -> np.ndarray:
+    """Rotations about +z by ``yaw`` rad, as (n, 4) quaternions in xyzw order."""
+    q = np.zeros((len(yaw), 4))
+    q[:, 2] = np.sin(0.5 * yaw)
+    q[:, 3] = np.cos(0.5 * yaw)
+    return q
+
+
+def _time_at_s(traj: Trajectory, s: np.ndarray) -> np.ndarray:
+    """Time at which ``traj`` reached travel ``s`` (interpolated; |s| made monotonic)."""
+    sign = 1.0 if traj["s"][-1] >= traj["s"][0] else -1.0
+    key = np.maximum.accumulate(sign * traj["s"])
+    return np.interp(sign * np.asarray(s, dtype=float), key, traj["t"])
+
+
+def _geometry(traj: Trajectory) -> dict[str, float]:
+    p = traj.params
+    z0 = _CLEARANCE * p.l1
+    height = _HEIGHT * p.l1
+    return {
+        "width": _WIDTH * p.l1,
+        "z0": z0,
+        "height": height,
+        "hitch_z": z0 + 0.5 * height,
+    }
+
+
+# -- one model ----------------------------------------------------------------------------
+def _log_model(rec: rr.RecordingStream, name: str, traj: Trajectory, rgb) -> None:
+    """Log the bodies, paths and channel series of one model."""
+    p = traj.params
+    g = _geometry(traj)
+    t, s = traj["t"], traj["s"]
+    idx = _indexes(t, s)
+    theta, beta = traj["theta"], traj["beta"]
+    base = f"/world/{name}"
+
+    # Bodies: static boxes in the body frames, frames moved per sample.
+    zc = g["z0"] + 0.5 * g["height"]
+    tractor_back, tractor_front = -p.h, p.l1 * (1.0 + _FRONT_OVERHANG)
+    trailer_back, trailer_front = -p.l2 * (1.0 + _REAR_OVERHANG), 0.0
+    for body, back, front in (
+        ("tractor", tractor_back, tractor_front),
+        ("trailer", trailer_back, trailer_front),
+    ):
+        rec.log(
+            f"{base}/{body}/body",
+            rr.Boxes3D(
+                centers=[[0.5 * (back + front), 0.0, zc]],
+                sizes=[[front - back, g["width"], g["height"]]],
+                colors=[rgb if body == "tractor" else _shade(rgb, 0.75)],
+                fill_mode="solid",
+                labels=[f"{name} {body}"],
+                show_labels=False,
+            ),
+            static=True,
+        )
+    hitch_radius = 0.04 * p.l1
+    rec.log(
+        f"{base}/tractor/hitch",
+        rr.Points3D([[-p.h, 0.0, g["hitch_z"]]], radii=hitch_radius, colors=[(20, 20, 20)]),
+        static=True,
+    )
+    rec.log(
+        f"{base}/trailer/hitch",
+        rr.Points3D([[0.0, 0.0, g["hitch_z"]]], radii=hitch_radius, colors=[(250, 250, 250)]),
+        static=True,
+    )
+    zeros = np.zeros(len(traj))
+    rec.send_columns(
+        f"{base}/tractor",
+        indexes=idx,
+        columns=rr.Transform3D.columns(
+            translation=np.column_stack([traj["x_B"], traj["y_B"], zeros]),
+            quaternion=_yaw_quaternions(theta),
+        ),
+    )
+    rec.send_columns(
+        f"{base}/trailer",
+        indexes=idx,
+        columns=rr.Transform3D.columns(
+            translation=np.column_stack([traj["x_C"], traj["y_C"], zeros]),
+            quaternion=_yaw_quaternions(theta + beta),
+        ),
+    )
+
+    # Paths, 3D and top-down 2D.
+    for point in POINTS:
+        xy = traj.xy(point)
+        colour = _shade(rgb, POINT_SHADE[point])
+        rec.log(
+            f"{base}/path/{point}",
+            rr.LineStrips3D([np.column_stack([xy, np.zeros(len(xy))])], colors=[colour]),
+            static=True,
+        )
+        rec.log(
+            f"/top/{name}/path/{point}",
+            rr.LineStrips2D([xy], colors=[colour], labels=[f"{name} {point}"], show_labels=False),
+            static=True,
+        )
+    rec.log(f"/top/{name}", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
+    pts = np.stack([traj.xy(q) for q in ("A", "B", "C", "D")], axis=1).reshape(-1, 2)
+    rec.send_columns(
+        f"/top/{name}/vehicle",
+        indexes=idx,
+        columns=rr.Points2D.columns(positions=pts).partition([4] * len(traj)),
+    )
+    rec.log(
+        f"/top/{name}/vehicle", rr.Points2D.from_fields(colors=[rgb], radii=[-3.0]), static=True
+    )
+
+    # Time series of the named channels and of every diagnostic in `extra`.
+    channels = ["alpha", "theta", "beta", "y_B", *traj.extra]
+    for channel in channels:
+        path = f"/plots/{channel}/{name}"
+        rec.log(path, rr.SeriesLines(colors=[rgb], names=[name]), static=True)
+        rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=traj[channel]))
+
+
+def _log_deviations(
+    rec: rr.RecordingStream,
+    trajectories: Mapping[str, Trajectory],
+    deviations: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
+    colours: Mapping[str, tuple[int, int, int]],
+) -> None:
+    for pair, profiles in deviations.items():
+        first, sep, second = pair.partition("_vs_")
+        if not sep or first not in trajectories or second not in trajectories:
+            raise ValueError(
+                f"deviations: pair label {pair!r} is not allowed: must be '<a>_vs_<b>' "
+                f"with a and b among {sorted(trajectories)}"
+            )
+        for point, (s, d) in profiles.items():
+            s = np.asarray(s, dtype=float)
+            path = f"/plots/deviation/{pair}/{point}"
+            colour = _shade(colours[second], POINT_SHADE.get(point, 1.0))
+            rec.log(path, rr.SeriesLines(colors=[colour], names=[f"{pair} {point}"]), static=True)
+            rec.send_columns(
+                path,
+                # Time of the first trajectory of the pair at the profile's s.
+                indexes=_indexes(_time_at_s(trajectories[first], s), s),
+                columns=rr.Scalars.columns(scalars=np.asarray(d, dtype=float)),
+            )
+
+
+def _log_ground(rec: rr.RecordingStream, trajectories: Mapping[str, Trajectory]) -> None:
+    xy = np.concatenate([tr.xy(p) for tr in trajectories.values() for p in POINTS])
+    lo, hi = np.nanmin(xy, axis=0) - 2.0, np.nanmax(xy, axis=0) + 2.0
+    # 1 m squares unless that would give more than ~100 lines along an axis.
+    step = max(1.0, float(np.ceil(np.max(hi - lo) / 100.0)))
+    lo, hi = np.floor(lo / step) * step, np.ceil(hi / step) * step
+    strips = [[(x, lo[1], 0.0), (x, hi[1], 0.0)] for x in np.arange(lo[0], hi[0] + step / 2, step)]
+    strips += [[(lo[0], y, 0.0), (hi[0], y, 0.0)] for y in np.arange(lo[1], hi[1] + step / 2, step)]
+    rec.log(
+        "/world/ground",
+        rr.LineStrips3D(strips, colors=[(150, 150, 150)], radii=[-0.75]),
+        static=True,
+    )
+
+
+# -- blueprint ----------------------------------------------------------------------------
+_PLOT_GROUPS = (
+    ("y_B, m", ("y_B",)),
+    ("steer angle alpha (commanded, actual), rad", ("alpha", "alpha_actual")),
+    ("tractor heading theta, rad", ("theta",)),
+    ("trailer angle beta, rad", ("beta",)),
+)
+_DIAGNOSTIC_GROUPS = (
+    ("slip angles, rad", lambda c: c.startswith("slip_")),
+    ("lateral acceleration ay_B, m/s²", lambda c: c == "ay_B"),
+    ("wheel loads, N", lambda c: c.startswith("load_")),
+)
+
+
+def _blueprint(
+    trajectories: Mapping[str, Trajectory], timeline: str, has_deviations: bool
+) -> rrb.Blueprint:
+    channels = {
+        c for tr in trajectories.values() for c in ["alpha", "theta", "beta", "y_B", *tr.extra]
+    }
+    # Show each series over the whole run, not the default window around the time cursor.
+    whole_run = rrb.TimeAxis(
+        view_range=rrb.TimeRange(rrb.TimeRangeBoundary.infinite(), rrb.TimeRangeBoundary.infinite())
+    )
+
+    def series(name: str, chans, origin: str = "/plots") -> rrb.TimeSeriesView:
+        return rrb.TimeSeriesView(
+            name=name,
+            origin=origin,
+            contents=[f"/plots/{c}/**" for c in sorted(chans)] if chans else "$origin/**",
+            axis_x=whole_run,
+        )
+
+    main = [series(n, [c for c in cs if c in channels]) for n, cs in _PLOT_GROUPS]
+    if has_deviations:
+        main.append(series("cross-track deviation, m", None, origin="/plots/deviation"))
+    grouped: set[str] = set(itertools.chain.from_iterable(cs for _, cs in _PLOT_GROUPS))
+    diagnostics = []
+    for name, test in _DIAGNOSTIC_GROUPS:
+        chans = [c for c in channels if test(c)]
+        grouped.update(chans)
+        if chans:
+            diagnostics.append(series(name, chans))
+    other = sorted(channels - grouped)
+    if other:
+        diagnostics.append(series("other diagnostics", other))
+
+    right: list[rrb.Container | rrb.View] = []
+    if diagnostics:
+        right.append(rrb.Vertical(*diagnostics))
+    right.append(rrb.TextDocumentView(name="summary", origin="/summary"))
+    # 3D camera: behind and above the end of the run, looking at where the vehicles stop;
+    # 2D bounds: every path with a margin (the 2D view's y is -y, see /top/<model>).
+    ref = trajectories.get("exact") or next(iter(trajectories.values()))
+    p = ref.params
+    x_end, y_end, th_end = ref["x_B"][-1], ref["y_B"][-1], ref["theta"][-1]
+    back = 3.0 * (p.l1 + p.h + p.l2) * (1.0 if ref["s"][-1] >= ref["s"][0] else -1.0)
+    eye = rrb.EyeControls3D(
+        kind=rrb.Eye3DKind.Orbital,
+        look_target=[x_end, y_end, 0.0],
+        position=[
+            x_end - back * np.cos(th_end) + 0.6 * back * np.sin(th_end),
+            y_end - back * np.sin(th_end) - 0.6 * back * np.cos(th_end),
+            0.6 * abs(back),
+        ],
+        eye_up=[0.0, 0.0, 1.0],
+    )
+    xy = np.concatenate([tr.xy(q) for tr in trajectories.values() for q in POINTS])
+    lo, hi = np.nanmin(xy, axis=0), np.nanmax(xy, axis=0)
+    margin = 0.05 * float(np.max(hi - lo)) + 1.0
+    bounds = rrb.VisualBounds2D(
+        x_range=[lo[0] - margin, hi[0] + margin], y_range=[-hi[1] - margin, -lo[1] + margin]
+    )
+    layout = rrb.Horizontal(
+        rrb.Vertical(
+            rrb.Spatial3DView(name="3D world", origin="/world", line_grid=False, eye_controls=eye),
+            rrb.Spatial2DView(name="top-down (x right, y up)", origin="/top", visual_bounds=bounds),
+            row_shares=[3, 2],
+        ),
+        rrb.Vertical(*main),
+        rrb.Vertical(*right, row_shares=[3, 1] if diagnostics else None),
+        column_shares=[2.2, 1.4, 1.2],
+    )
+    return rrb.Blueprint(
+        layout,
+        rrb.TimePanel(state="collapsed", play_state="following", timeline=timeline),
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        auto_views=False,
+    )
+
+
+# -- recordings ---------------------------------------------------------------------------
+def _write(
+    path: str | Path,
+    trajectories: Mapping[str, Trajectory],
+    colours: Mapping[str, tuple[int, int, int]],
+    deviations: Mapping[str, Mapping[str, tuple[np.ndarray, np.ndarray]]],
+    *,
+    recording_id: str,
+    summary_markdown: str,
+) -> Path:
+    if not trajectories:
+        raise ValueError("trajectories: at least one trajectory is needed")
+    for name, traj in trajectories.items():
+        if len(traj) < 2:
+            raise ValueError(f"trajectories[{name!r}]: {len(traj)} samples, at least 2 needed")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    forward = all(tr["s"][-1] >= tr["s"][0] for tr in trajectories.values())
+    with rr.RecordingStream(APPLICATION_ID, recording_id=recording_id) as rec:
+        # The time cursor follows the end of the timeline; in reverse, s ends at its minimum,
+        # so follow time instead.
+        bp = _blueprint(trajectories, "distance" if forward else "sim_time", bool(deviations))
+        rec.save(path, default_blueprint=bp)
+        rec.log("/world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        _log_ground(rec, trajectories)
+        for name, traj in trajectories.items():
+            _log_model(rec, name, traj, colours[name])
+        _log_deviations(rec, trajectories, deviations, colours)
+        rec.log(
+            "/summary",
+            rr.TextDocument(summary_markdown, media_type=rr.MediaType.MARKDOWN),
+            static=True,
+        )
+    return path
+
+
+def _default_deviations(
+    pairs: list[tuple[str, str]], trajectories: Mapping[str, Trajectory]
+) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    return {
+        f"{a}_vs_{b}": {p: deviation_profile(trajectories[a], trajectories[b], p) for p in POINTS}
+        for a, b in pairs
+    }
+
+
+def log_comparison(
+    path: str | Path,
+    trajectories: dict[str, Trajectory],
+    *,
+    recording_id: str,
+    summary_markdown: str,
+    deviations: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] | None = None,
+) -> Path:
+    """Write one Rerun recording of a comparison run, with its default blueprint, to ``path``.
+
+    Parameters
+    ----------
+    path : str or Path
+        The .rrd file to write (parent directories are created).
+    trajectories : dict of str to Trajectory
+        Keyed by model name (``"linear"``, ``"exact"``, ``"physics"``); each becomes the
+        entity subtrees ``/world/<name>``, ``/top/<name>`` and ``/plots/<channel>/<name>``.
+    recording_id : str
+        The recording id; name the scenario in it.
+    summary_markdown : str
+        Markdown shown in the text panel (parameters, gains, scenario, metric table).
+    deviations : dict, optional
+        ``{"<a>_vs_<b>": {point: (s, d)}}``: cross-track deviation profiles of a from b,
+        with s the travel of a's samples (m), logged at a's time for that s. By default
+        :func:`compare.metrics.deviation_profile` of A, B and D for every pair of models,
+        in the order linear, exact, physics (``linear_vs_exact``, ``linear_vs_physics``,
+        ``exact_vs_physics``).
+
+    Returns
+    -------
+    Path
+        ``path``, complete (footer written) when this returns.
+    """
+    # Known models in the canonical order, any others after them as given (stable sort).
+    rank = {n: i for i, n in enumerate(MODEL_ORDER)}
+    names = sorted(trajectories, key=lambda n: rank.get(n, len(MODEL_ORDER)))
+    colours = {n: _colour(n, i) for i, n in enumerate(names)}
+    if deviations is None:
+        deviations = _default_deviations(list(itertools.combinations(names, 2)), trajectories)
+    return _write(
+        path,
+        {n: trajectories[n] for n in names},
+        colours,
+        deviations,
+        recording_id=recording_id,
+        summary_markdown=summary_markdown,
+    )
+
+
+def log_sweep(
+    path: str | Path,
+    exact: Trajectory,
+    physics_runs: dict[float, Trajectory],
+    *,
+    recording_id: str,
+    summary_markdown: str,
+) -> Path:
+    """Write one Rerun recording of a speed sweep: the exact model once, each physics run.
+
+    Each physics run goes under its own subtree named by its speed, :func:`sweep_name`
+    (``/world/physics_v4.00``, ``/plots/y_B/physics_v4.00``, ...), coloured from green
+    (slowest) to red (fastest). Its cross-track deviation from the exact model is logged
+    as ``/plots/deviation/physics_v4.00_vs_exact/{A,B,D}`` at the physics run's times.
+    The blueprint's time panel uses the ``distance`` timeline, on which all speeds line up.
+
+    Parameters
+    ----------
+    path : str or Path
+        The .rrd file to write.
+    exact : Trajectory
+        The exact kinematic run (speed-invariant in s).
+    physics_runs : dict of float to Trajectory
+        Physics runs keyed by speed, m/s. Runs that ended early are logged as far as they go.
+    recording_id, summary_markdown : str
+        As for :func:`log_comparison`.
+
+    Returns
+    -------
+    Path
+    """
+    trajectories: dict[str, Trajectory] = {"exact": exact}
+    colours = {"exact": MODEL_COLOURS["exact"]}
+    speeds = sorted(physics_runs)
+    for i, v in enumerate(speeds):
+        name = sweep_name(v)
+        if name in trajectories:
+            raise ValueError(f"physics_runs: speeds {v!r} and another both round to {name!r}")
+        trajectories[name] = physics_runs[v]
+        colours[name] = _sweep_colour(i, len(speeds))
+    pairs = [(sweep_name(v), "exact") for v in speeds]
+    deviations = _default_deviations(pairs, trajectories)
+    return _write(
+        path,
+        trajectories,
+        colours,
+        deviations,
+        recording_id=recording_id,
+        summary_markdown=summary_markdown,
+    )
+
+
+# -- screenshots --------------------------------------------------------------------------
+_ICD_DIRS = (
+    "/usr/share/vulkan/icd.d",
+    "/etc/vulkan/icd.d",
+    "/usr/local/share/vulkan/icd.d",
+    os.path.expanduser("~/.local/share/vulkan/icd.d"),
+)
+_NO_VULKAN = (
+    "no Vulkan driver found; install Debian's mesa-vulkan-drivers "
+    "(apt-get install mesa-vulkan-drivers)"
+)
+_POLL = 0.1  # s between polls of the viewer while it starts and loads
+_SETTLE = 0.3  # s between screenshots while waiting for two identical ones
+
+
+def vulkan_available() -> tuple[bool, str]:
+    """Whether a Vulkan loader and at least one driver (ICD) are installed, and why (not).
+
+    A file check, not a rendering test: it finds ``libvulkan`` and the drivers' JSON
+    manifests where the Vulkan loader looks (``VK_ICD_FILENAMES`` / ``VK_DRIVER_FILES``
+    replace the search, as for the loader). A headless machine uses Mesa's software driver,
+    lavapipe (``lvp_icd``).
+
+    Returns
+    -------
+    ok : bool
+    reason : str
+        The drivers found, or what to install.
+    """
+    if ctypes.util.find_library("vulkan") is None:
+        return False, "no Vulkan loader (libvulkan.so.1); " + _NO_VULKAN
+    env = os.environ.get("VK_DRIVER_FILES") or os.environ.get("VK_ICD_FILENAMES")
+    if env:
+        icds = [f for f in env.split(os.pathsep) if os.path.isfile(f)]
+    else:
+        icds = [f for d in _ICD_DIRS for f in sorted(glob.glob(os.path.join(d, "*.json")))]
+    if not icds:
+        return False, _NO_VULKAN
+    return True, "Vulkan drivers: " + ", ".join(os.path.basename(f) for f in icds)
+
+
+def _rerun_executable() -> str:
+    """The ``rerun`` CLI binary shipped in the rerun-sdk wheel."""
+    spec = importlib.util.find_spec("rerun_cli")
+    candidates = []
+    if spec is not None and spec.submodule_search_locations:
+        candidates += [Path(p) / "rerun" for p in spec.submodule_search_locations]
+    candidates.append(Path(sys.executable).parent / "rerun")
+    for c in candidates:
+        if c.is_file() and os.access(c, os.X_OK):
+            return str(c)
+    found = shutil.which("rerun")
+    if found is None:
+        raise ScreenshotError("screenshot failed: the rerun executable was not found")
+    return found
+
+
+def _free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _failure_reason(output: str) -> str:
+    """One line from the viewer's output saying why it failed."""
+    low = output.lower()
+    if any(
+        k in low for k in ("render context", "graphics adapter", "vulkan", "no suitable adapter")
+    ):
+        ok, found = vulkan_available()
+        return _NO_VULKAN if not ok else f"the viewer found no usable graphics adapter ({found})"
+    lines = [ln.strip() for ln in output.splitlines() if ln.strip()]
+    return lines[-1][:300] if lines else "the viewer exited without a message"
+
+
+def render_screenshot(
+    rrd_path: str | Path,
+    png_path: str | Path,
+    *,
+    width: int = 1600,
+    height: int = 1000,
+    timeout: float = 60,
+) -> Path:
+    """Render ``rrd_path`` with its blueprint to a ``width`` x ``height`` PNG, headless.
+
+    Starts Rerun's own viewer, ``rerun FILE.rrd --headless --bind 127.0.0.1 --port PORT
+    --window-size WxH`` on a free port (with ``XDG_RUNTIME_DIR`` a temporary directory and
+    ``RUST_LOG=error``), waits until the file is loaded, then takes screenshots through
+    ``rerun.experimental.ViewerClient`` until two in a row are identical, and stops the
+    viewer. (``--screenshot-to`` alone is not used: it fires before a recording of a few
+    MB has loaded, and the plots come out empty.) The blueprint's time panel follows the end
+    of the run. Needs a Vulkan driver (on Debian the software one, ``mesa-vulkan-drivers``).
+
+    Parameters
+    ----------
+    rrd_path, png_path : str or Path
+    width, height : int
+        Window size in logical points; the PNG has this size in pixels.
+    timeout : float
+        Seconds for the whole rendering.
+
+    Returns
+    -------
+    Path
+        ``png_path``.
+
+    Raises
+    ------
+    ScreenshotError
+        With one line saying why, e.g. when no Vulkan driver is installed.
+    """
+    from rerun.experimental import ViewerClient
+
+    rrd_path, png_path = Path(rrd_path), Path(png_path)
+    if not rrd_path.is_file():
+        raise ScreenshotError(f"screenshot failed: {rrd_path} does not exist")
+    if width <= 0 or height <= 0:
+        raise ScreenshotError(f"screenshot failed: window size {width}x{height} must be positive")
+    png_path.parent.mkdir(parents=True, exist_ok=True)
+    exe = _rerun_executable()
+    deadline = time.monotonic() + timeout
+    port = _free_port()
+    with (
+        tempfile.TemporaryDirectory(prefix="rerun-xdg-") as xdg,
+        tempfile.TemporaryFile("w+") as log,
+    ):
+        env = {**os.environ, "XDG_RUNTIME_DIR": xdg, "RUST_LOG": "error"}
+        cmd = [exe, str(rrd_path), "--headless", "--bind", "127.0.0.1", "--port", str(port)]
+        cmd += ["--window-size", f"{width}x{height}"]
+        proc = subprocess.Popen(
+            cmd, env=env, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT
+        )
+
+        def fail(why: str) -> ScreenshotError:
+            if proc.poll() is not None:  # the viewer died: its output says why
+                log.seek(0)
+                why = _failure_reason(log.read())
+            return ScreenshotError(f"screenshot failed: {why}")
+
+        try:
+            client = None
+            while True:  # wait for the viewer to answer and the file to be loaded
+                if proc.poll() is not None:
+                    raise fail("the viewer exited")
+                if time.monotonic() > deadline:
+                    raise fail(f"the viewer did not load {rrd_path.name} within {timeout:g} s")
+                try:
+                    client = client or ViewerClient.connect(f"rerun+http://127.0.0.1:{port}/proxy")
+                    state = client.get_state()
+                except Exception:  # not listening yet
+                    time.sleep(_POLL)
+                    continue
+                if not state.loading and any(r.timelines for r in state.recordings):
+                    break
+                time.sleep(_POLL)
+            previous = None
+            while True:  # views fetch their data lazily: wait until the picture settles
+                try:
+                    png = client.take_screenshot()
+                except Exception as e:
+                    raise fail(f"the viewer did not take a screenshot ({e})".splitlines()[0]) from e
+                if png == previous or time.monotonic() > deadline:
+                    break
+                previous = png
+                time.sleep(_SETTLE)
+        finally:
+            proc.terminate()
+            try:
+                proc.wait(timeout=5)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+    if not png.startswith(b"\x89PNG"):
+        raise ScreenshotError("screenshot failed: the viewer returned no PNG")
+    png_path.write_bytes(png)
+    return png_path

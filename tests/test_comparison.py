@@ -1,0 +1,89 @@
+"""The three-pair comparison (compare.comparison), the function the CLI and the README use."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from compare.cli import main
+from compare.comparison import compare_models
+from kinematic import HODFDriver, Scenario, VehicleParams, default_gains
+
+
+@pytest.fixture(scope="module")
+def default_comparison():
+    params = VehicleParams()
+    scenario = Scenario()  # the seed's 6 m lane change at 0.22 m/s, eq6 start, 45 m
+    driver = HODFDriver.for_scenario(scenario, default_gains(params))
+    return compare_models(scenario, params, driver)
+
+
+def test_exact_vs_physics_within_5_mm_at_0_22(default_comparison):
+    pm = default_comparison.pairs["exact/physics"]
+    for p in "ABD":
+        # Issue 3/4 target: the rigid body follows the no-slip model within 5 mm at 0.22 m/s.
+        assert pm.cross_track[p].max < 0.005, (p, pm.cross_track[p])
+        assert pm.cross_track[p].counted > 0.95  # the paths overlap over the whole run
+
+
+def test_linear_vs_exact_is_above_5_cm(default_comparison):
+    pm = default_comparison.pairs["linear/exact"]
+    for p in "ABD":
+        # The small-angle error of Table 1 on a 6 m lane change (ERRATA point 7).
+        assert pm.cross_track[p].max > 0.05, (p, pm.cross_track[p])
+
+
+def test_linear_vs_physics_is_dominated_by_the_small_angle_error(default_comparison):
+    lp = default_comparison.pairs["linear/physics"].cross_track["B"].max
+    le = default_comparison.pairs["linear/exact"].cross_track["B"].max
+    ep = default_comparison.pairs["exact/physics"].cross_track["B"].max
+    # Triangle inequality of the metric, up to the polyline discretisation (1e-4 m).
+    assert abs(lp - le) <= ep + 1e-4
+
+
+def test_response_metrics(default_comparison):
+    resp = default_comparison.response()
+    for name in ("linear", "exact", "physics"):
+        settle = resp[name]["settling_distance"]
+        # With a triple pole at -0.25 1/m the lane change settles to 1 % of H in about
+        # 30-33 m of travel (measured 31.7 m linear, 32.2 m exact).
+        assert settle is not None and 28.0 < settle < 36.0, (name, settle)
+        assert 0.0 <= resp[name]["overshoot"] < 0.01  # a triple real pole does not overshoot
+
+
+def test_json_records_everything_that_produced_it(default_comparison, tmp_path):
+    d = default_comparison.to_dict()
+    for key in ("params", "scenario", "steering", "physics_settings", "pairs", "versions"):
+        assert key in d
+    assert d["steering"]["gains"]["K2"] == pytest.approx(-0.033, abs=1e-12)
+    assert d["physics_settings"]["friction"] == 0.9
+    for key in ("tractor-trailer-xval", "pybullet", "numpy", "scipy"):
+        assert d["versions"][key]
+    text = json.dumps(d, allow_nan=False)  # strict JSON: no NaN anywhere
+    assert "NaN" not in text
+
+
+def test_angle_differences_are_small_but_measured(default_comparison):
+    pm = default_comparison.pairs["exact/physics"]
+    # At 0.22 m/s the rigid body's heading and trailer angle follow the no-slip model to
+    # well under a degree; the figures are measured, not zero.
+    assert 0.0 < pm.max_dtheta < math.radians(0.5)
+    assert 0.0 < pm.max_dbeta < math.radians(0.5)
+    assert abs(pm.final_dy_B) < 0.005
+
+
+def test_compare_cli_prints_the_table_and_writes_json(tmp_path, capsys):
+    out = tmp_path / "c.json"
+    code = main(["compare", "--speed", "2", "--distance", "15", "--json", str(out)])
+    assert code == 0
+    stdout = capsys.readouterr().out
+    for label in ("linear/exact", "exact/physics", "linear/physics"):
+        assert label in stdout
+    d = json.loads(out.read_text())
+    ep = d["pairs"]["exact/physics"]["cross_track"]
+    assert set(ep) == {"A", "B", "D"}
+    assert all(np.isfinite(ep[p]["max"]) for p in ep)
+    assert d["scenario"]["speed"] == 2.0

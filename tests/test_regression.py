@@ -1,0 +1,95 @@
+"""Regression across speeds: recompute the golden figures and say exactly what moved.
+
+Tolerances. PyBullet is deterministic (repeated runs are bit-identical: tests/test_sim.py),
+and the kinematic models and the metric are plain numpy/scipy, so on the machine and
+versions that wrote the golden file every figure comes back identical. The tolerances only
+leave room for round-off in the last bits of a different BLAS or CPU:
+
+* cross-track deviations (m): 1e-9 m absolute, a thousand times below the 1e-6 m the
+  project allows without a measured reason;
+* peak slip angles (deg): 1e-7 deg (1.7e-9 rad);
+* peak lateral acceleration (m/s^2): 1e-8 m/s^2;
+* run status: equal;
+* limit speed and its bracket (m/s): 1e-9 m/s.
+
+Regenerate the file, when a change was intended, with the command in
+``compare.regression.REGEN_COMMAND``.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from compare.provenance import versions
+from compare.regression import GOLDEN_SPEEDS, REGEN_COMMAND, golden_case, golden_limit
+
+GOLDEN = json.loads((Path(__file__).parent / "golden" / "regression.json").read_text())
+TOL_DEV = 1e-9  # m
+TOL_SLIP = 1e-7  # deg
+TOL_AY = 1e-8  # m/s^2
+TOL_SPEED = 1e-9  # m/s
+
+
+def _moved(where: str, old, new, tol) -> str:
+    same = {k: v for k, v in versions().items() if GOLDEN["versions"].get(k) != v}
+    note = f" (versions differ from the golden file's: {same})" if same else ""
+    return (
+        f"{where} moved from {old!r} to {new!r} (tolerance {tol:g}){note}. If the change was "
+        f"intended, regenerate with `{REGEN_COMMAND}` and say why in the commit."
+    )
+
+
+def _check(where: str, old, new, tol, problems: list[str]) -> None:
+    if old is None or new is None:
+        if old != new:
+            problems.append(_moved(where, old, new, tol))
+    elif abs(new - old) > tol:
+        problems.append(_moved(where, old, new, tol))
+
+
+def test_golden_file_covers_the_speeds_and_records_versions():
+    assert [float(v) for v in GOLDEN["speeds"]] == list(GOLDEN_SPEEDS)
+    for key in ("tractor-trailer-xval", "pybullet", "numpy", "scipy"):
+        assert GOLDEN["versions"][key]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("speed", GOLDEN_SPEEDS, ids=lambda v: f"V={v:g}")
+def test_regression_at_speed(speed):
+    old = GOLDEN["speeds"][repr(speed)]
+    new = golden_case(speed)
+    problems: list[str] = []
+    at = f"V = {speed:g} m/s:"
+    if new["status"] != old["status"]:
+        problems.append(_moved(f"{at} physics status", old["status"], new["status"], 0))
+    for pair, points in old["pairs"].items():
+        for p, figs in points.items():
+            for stat in ("max", "rms"):
+                _check(
+                    f"{at} {pair} {p} {stat} cross-track (m)",
+                    figs[stat],
+                    new["pairs"][pair][p][stat],
+                    TOL_DEV,
+                    problems,
+                )
+    for k, v in old["peak_slip_deg"].items():
+        _check(f"{at} peak {k} slip (deg)", v, new["peak_slip_deg"][k], TOL_SLIP, problems)
+    _check(
+        f"{at} peak lateral acceleration (m/s^2)", old["peak_ay"], new["peak_ay"], TOL_AY, problems
+    )
+    assert not problems, "\n".join(problems)
+
+
+@pytest.mark.slow
+def test_regression_limit_speed():
+    old = GOLDEN["limit"]
+    new = golden_limit()
+    problems: list[str] = []
+    if new["reached"] != old["reached"]:
+        problems.append(_moved("limit speed reached", old["reached"], new["reached"], 0))
+    for k in ("speed", "lo", "hi"):
+        _check(f"limit speed {k} (m/s)", old[k], new[k], TOL_SPEED, problems)
+    assert not problems, "\n".join(problems)

@@ -1,0 +1,173 @@
+"""The speed sweep and its limit-speed search, through the library and `trailer-xval sweep`."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import pytest
+
+import compare.sweep as sw
+from compare.cli import main
+from compare.sweep import LimitSpeed, SweepRow, find_limit
+
+
+def _row(v, worst, status="ok"):
+    return SweepRow(v, "grid", status, "", {"A": worst, "B": worst, "D": worst}, {}, {}, 0.0, 0.0)
+
+
+def test_find_limit_takes_the_first_failing_speed_and_the_one_before():
+    rows = [_row(1, 0.01), _row(2, 0.02), _row(3, 0.06), _row(4, 0.03)]
+    lo, hi = find_limit(rows, 0.05)
+    assert (lo.speed, hi.speed) == (2, 3)  # the first crossing, even if 4 passes again
+
+
+def test_a_failed_run_counts_as_exceeding():
+    rows = [_row(1, 0.01), _row(2, 0.001, status="jackknife")]
+    lo, hi = find_limit(rows, 0.05)
+    assert (lo.speed, hi.speed) == (1, 2)
+
+
+def test_limit_line_formats():
+    assert LimitSpeed(False, None, 8.0, None, 0.05, 8.0).line() == (
+        "limit speed: not reached up to 8.00 m/s"
+    )
+    assert LimitSpeed(True, 4.23, 4.2, 4.25, 0.05, 8.0).line() == (
+        "limit speed: 4.23 m/s (tolerance 0.050 m, between 4.20 and 4.25 m/s)"
+    )
+
+
+@pytest.fixture(scope="module")
+def sweep_run(tmp_path_factory):
+    """A short sweep whose tolerance falls between the deviations at 1 and 3 m/s.
+
+    Over 20 m the measured max deviations are about 5 mm at 1 m/s and 19 mm at 3 m/s, so a
+    tolerance of 12 mm must put the limit between them.
+    """
+    d = tmp_path_factory.mktemp("sweep")
+    argv = [
+        "sweep",
+        "--speeds",
+        "1",
+        "3",
+        "--tolerance",
+        "0.012",
+        "--distance",
+        "20",
+        "--jobs",
+        "2",
+        "--no-progress",
+        "--json",
+        str(d / "s.json"),
+        "--csv",
+        str(d / "s.csv"),
+        "--rrd",
+        "",
+    ]
+    code = main(argv)
+    return code, d
+
+
+def test_sweep_brackets_the_limit_between_the_two_speeds(sweep_run, capsys):
+    code, d = sweep_run
+    assert code == 0
+    res = json.loads((d / "s.json").read_text())
+    grid = {r["speed"]: r for r in res["grid"]}
+    # The premise of the test, measured: 1 m/s passes and 3 m/s fails at 12 mm.
+    assert grid[1.0]["worst_max"] < 0.012 < grid[3.0]["worst_max"]
+    lim = res["limit"]
+    assert lim["reached"]
+    assert 1.0 <= lim["lo"] < lim["speed"] < lim["hi"] <= 3.0
+    assert lim["hi"] - lim["lo"] <= 0.05 + 1e-12  # bisection to 0.05 m/s
+    assert res["complete"] is True
+    # Every bracketing run is in the JSON with its deviation, and the bracket ends are there.
+    brackets = {r["speed"]: r for r in res["bracketing_runs"]}
+    assert lim["lo"] in brackets and lim["hi"] in brackets
+    assert brackets[lim["lo"]]["worst_max"] <= 0.012 < brackets[lim["hi"]]["worst_max"]
+    assert len(res["bisection"]) >= 4
+    assert res["versions"]["pybullet"]
+    assert res["physics_settings"]["friction"] == 0.9
+
+
+def test_sweep_csv_has_one_row_per_run(sweep_run):
+    _, d = sweep_run
+    res = json.loads((d / "s.json").read_text())
+    with (d / "s.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == len(res["grid"]) + len(res["bisection"])
+    assert {r["status"] for r in rows} == {"ok"}
+    for r in rows:
+        assert all(math.isfinite(float(r[k])) for k in ("max_A", "max_B", "max_D"))
+
+
+def test_a_run_forced_to_fail_is_a_status_row(tmp_path, capsys):
+    # Reverse with the steering held straight: the open-loop trailer pole +|V|/l2 is
+    # unstable, so a 5 deg trailer angle grows until the jackknife limit ends the run.
+    code = main(
+        [
+            "sweep",
+            "--speeds",
+            "-0.5",
+            "--open-loop-steer",
+            "0",
+            "--beta0",
+            "5",
+            "--distance",
+            "20",
+            "--jobs",
+            "1",
+            "--no-progress",
+            "--json",
+            str(tmp_path / "r.json"),
+            "--csv",
+            "",
+            "--rrd",
+            "",
+        ]
+    )
+    assert code == 0
+    out = capsys.readouterr().out
+    res = json.loads((tmp_path / "r.json").read_text())
+    (row,) = res["grid"]
+    assert row["status"] == "jackknife"
+    assert "jackknife" in out
+    assert "limit speed: below 0.50 m/s" in out
+
+
+def test_an_interrupted_sweep_keeps_the_finished_rows(tmp_path, monkeypatch, capsys):
+    real = sw._physics_job
+    calls = []
+
+    def job(args):
+        calls.append(args[0].speed)
+        if len(calls) > 1:
+            raise KeyboardInterrupt
+        return real(args)
+
+    monkeypatch.setattr(sw, "_physics_job", job)
+    code = main(
+        [
+            "sweep",
+            "--speeds",
+            "2",
+            "4",
+            "--distance",
+            "10",
+            "--jobs",
+            "1",
+            "--no-progress",
+            "--json",
+            str(tmp_path / "i.json"),
+            "--csv",
+            str(tmp_path / "i.csv"),
+            "--rrd",
+            "",
+        ]
+    )
+    assert code == 130
+    res = json.loads((tmp_path / "i.json").read_text())
+    assert res["complete"] is False
+    assert [r["speed"] for r in res["runs"]] == [calls[0]]
+    with (tmp_path / "i.csv").open() as f:
+        assert len(list(csv.DictReader(f))) == 1
