@@ -15,7 +15,7 @@ Models are keyed by name: ``linear``, ``exact``, ``physics`` in a comparison; ``
 ``/world/<model>/tractor``              ``Transform3D`` per sample: origin B, x along theta
 ``/world/<model>/tractor/body``         ``Boxes3D`` (static, tractor frame), C to past A
 ``/world/<model>/tractor/hitch``        ``Points3D`` (static, tractor frame) at C = (-h, 0, z)
-``/world/<model>/trailer``              ``Transform3D`` per sample: origin the model's C,
+``/world/<model>/trailer``              ``Transform3D`` per sample: origin C = B - h e(theta),
                                         x along theta + beta
 ``/world/<model>/trailer/body``         ``Boxes3D`` (static, trailer frame), C to past D
 ``/world/<model>/trailer/hitch``        ``Points3D`` (static, trailer frame) at (0, 0, z)
@@ -32,13 +32,18 @@ Models are keyed by name: ``linear``, ``exact``, ``physics`` in a comparison; ``
 
 Every temporal column carries two timelines: ``sim_time`` (duration, s) and ``distance``
 (sequence, the signed travel s of B in integer millimetres), so that runs at different
-speeds line up in space. Every sample is logged (no decimation): ``send_columns`` writes
-100k rows in about 20 ms.
+speeds line up in space. Whole arrays go through ``send_columns``. ``/plots/y_B/*`` and the
+static paths carry every sample; every other temporal column is decimated to at most
+``MAX_ROWS`` rows by :func:`logged_rows` (a 50k-sample physics run otherwise makes a 40 MB
+file that the software-rendered viewer takes long to draw).
 
-The trailer is placed at the model's own hitch point C and the tractor at its rear axle B,
-so the two logged hitch points coincide exactly when the model's C lies ``h`` behind B on
-the tractor's axis (true by construction for the kinematic models; for the rigid body it
-shows the hitch joint's own error).
+The boxes show each model's state (B, theta, beta) as two rigid bodies: the tractor at B
+with heading theta, the trailer hinged at the tractor's hitch C = B - h e(theta) with
+heading theta + beta, so the two logged hitch points coincide at every sample. The paths
+are the model's own point channels: for the linear model, whose outputs are small-angle
+(``x_C = s - h``, ``y_C = y_B - h theta``), the trailer box's D can lie a few cm off its D
+path where the angles are large (that is the small-angle error, not a logging error); for
+the rigid body, the hitch joint's own compliance does not show in the boxes.
 """
 
 from __future__ import annotations
@@ -69,12 +74,17 @@ __all__ = [
     "ScreenshotError",
     "log_comparison",
     "log_sweep",
+    "logged_rows",
     "render_screenshot",
     "sweep_name",
     "vulkan_available",
 ]
 
 APPLICATION_ID = "tractor-trailer-xval"
+#: At most this many rows per temporal column (except y_B, which has every sample): about
+#: 1 cm of travel on the default 45 m run. Keeps a 0.22 m/s PyBullet run (~50k samples) and
+#: a ten-speed sweep small enough for the viewer to load and draw in seconds.
+MAX_ROWS = 5000
 POINTS = ("A", "B", "D")  # points whose paths and deviations are logged
 MODEL_ORDER = ("linear", "exact", "physics")  # canonical order of a comparison's pairs
 
@@ -83,6 +93,12 @@ MODEL_COLOURS = {
     "linear": (230, 140, 30),
     "exact": (40, 120, 230),
     "physics": (40, 180, 80),
+}
+#: One colour per deviation pair; other pairs (the sweep's) take their first model's colour.
+PAIR_COLOURS = {
+    "linear_vs_exact": (230, 140, 30),  # the small-angle error
+    "exact_vs_physics": (40, 180, 80),  # the no-slip error
+    "linear_vs_physics": (170, 90, 220),
 }
 _FALLBACK_COLOURS = ((200, 60, 200), (120, 120, 120), (200, 200, 40), (60, 200, 200))
 POINT_SHADE = {"A": 1.25, "B": 1.0, "D": 0.7}  # brightness of a deviation line by point
@@ -103,6 +119,18 @@ class ScreenshotError(RuntimeError):
 def sweep_name(speed: float) -> str:
     """Entity subtree name of a sweep's physics run at ``speed`` m/s: ``physics_v4.00``."""
     return f"physics_v{speed:.2f}"
+
+
+def logged_rows(n: int) -> np.ndarray:
+    """Indices of the samples logged for a series of ``n`` (all if ``n <= MAX_ROWS``).
+
+    Every k-th sample, k the smallest stride giving at most ``MAX_ROWS`` rows, plus the last
+    sample. Used for every temporal column except ``/plots/y_B/*`` (every sample).
+    """
+    if n <= MAX_ROWS:
+        return np.arange(n)
+    rows = np.arange(0, n, -(-(n - 1) // (MAX_ROWS - 1)))
+    return rows if rows[-1] == n - 1 else np.append(rows, n - 1)
 
 
 def _colour(name: str, index: int) -> tuple[int, int, int]:
@@ -159,9 +187,11 @@ def _log_model(rec: rr.RecordingStream, name: str, traj: Trajectory, rgb) -> Non
     """Log the bodies, paths and channel series of one model."""
     p = traj.params
     g = _geometry(traj)
-    t, s = traj["t"], traj["s"]
+    rows = logged_rows(len(traj))
+    t, s = traj["t"][rows], traj["s"][rows]
     idx = _indexes(t, s)
-    theta, beta = traj["theta"], traj["beta"]
+    theta, beta = traj["theta"][rows], traj["beta"][rows]
+    x_B, y_B = traj["x_B"][rows], traj["y_B"][rows]
     base = f"/world/{name}"
 
     # Bodies: static boxes in the body frames, frames moved per sample.
@@ -195,12 +225,12 @@ def _log_model(rec: rr.RecordingStream, name: str, traj: Trajectory, rgb) -> Non
         rr.Points3D([[0.0, 0.0, g["hitch_z"]]], radii=hitch_radius, colors=[(250, 250, 250)]),
         static=True,
     )
-    zeros = np.zeros(len(traj))
+    zeros = np.zeros(len(rows))
     rec.send_columns(
         f"{base}/tractor",
         indexes=idx,
         columns=rr.Transform3D.columns(
-            translation=np.column_stack([traj["x_B"], traj["y_B"], zeros]),
+            translation=np.column_stack([x_B, y_B, zeros]),
             quaternion=_yaw_quaternions(theta),
         ),
     )
@@ -208,12 +238,15 @@ def _log_model(rec: rr.RecordingStream, name: str, traj: Trajectory, rgb) -> Non
         f"{base}/trailer",
         indexes=idx,
         columns=rr.Transform3D.columns(
-            translation=np.column_stack([traj["x_C"], traj["y_C"], zeros]),
+            # The tractor's own hitch point C = B - h e(theta), so the bodies stay hitched.
+            translation=np.column_stack(
+                [x_B - p.h * np.cos(theta), y_B - p.h * np.sin(theta), zeros]
+            ),
             quaternion=_yaw_quaternions(theta + beta),
         ),
     )
 
-    # Paths, 3D and top-down 2D.
+    # Paths, 3D and top-down 2D, every sample (static, cheap).
     for point in POINTS:
         xy = traj.xy(point)
         colour = _shade(rgb, POINT_SHADE[point])
@@ -228,22 +261,27 @@ def _log_model(rec: rr.RecordingStream, name: str, traj: Trajectory, rgb) -> Non
             static=True,
         )
     rec.log(f"/top/{name}", rr.Transform3D(scale=[1.0, -1.0, 1.0]), static=True)
-    pts = np.stack([traj.xy(q) for q in ("A", "B", "C", "D")], axis=1).reshape(-1, 2)
+    pts = np.stack([traj.xy(q)[rows] for q in ("A", "B", "C", "D")], axis=1).reshape(-1, 2)
     rec.send_columns(
         f"/top/{name}/vehicle",
         indexes=idx,
-        columns=rr.Points2D.columns(positions=pts).partition([4] * len(traj)),
+        columns=rr.Points2D.columns(positions=pts).partition([4] * len(rows)),
     )
     rec.log(
         f"/top/{name}/vehicle", rr.Points2D.from_fields(colors=[rgb], radii=[-3.0]), static=True
     )
 
-    # Time series of the named channels and of every diagnostic in `extra`.
-    channels = ["alpha", "theta", "beta", "y_B", *traj.extra]
-    for channel in channels:
+    # Time series of the named channels and of every diagnostic in `extra`; y_B at every
+    # sample (the headline signal), the others at the logged rows.
+    full_idx = _indexes(traj["t"], traj["s"])
+    for channel in ["alpha", "theta", "beta", "y_B", *traj.extra]:
         path = f"/plots/{channel}/{name}"
         rec.log(path, rr.SeriesLines(colors=[rgb], names=[name]), static=True)
-        rec.send_columns(path, indexes=idx, columns=rr.Scalars.columns(scalars=traj[channel]))
+        if channel == "y_B":
+            index, values = full_idx, traj[channel]
+        else:
+            index, values = idx, traj[channel][rows]
+        rec.send_columns(path, indexes=index, columns=rr.Scalars.columns(scalars=values))
 
 
 def _log_deviations(
@@ -260,15 +298,17 @@ def _log_deviations(
                 f"with a and b among {sorted(trajectories)}"
             )
         for point, (s, d) in profiles.items():
-            s = np.asarray(s, dtype=float)
+            rows = logged_rows(len(s))
+            s, d = np.asarray(s, dtype=float)[rows], np.asarray(d, dtype=float)[rows]
             path = f"/plots/deviation/{pair}/{point}"
-            colour = _shade(colours[second], POINT_SHADE.get(point, 1.0))
+            base = PAIR_COLOURS.get(pair, colours[first])
+            colour = _shade(base, POINT_SHADE.get(point, 1.0))
             rec.log(path, rr.SeriesLines(colors=[colour], names=[f"{pair} {point}"]), static=True)
             rec.send_columns(
                 path,
                 # Time of the first trajectory of the pair at the profile's s.
                 indexes=_indexes(_time_at_s(trajectories[first], s), s),
-                columns=rr.Scalars.columns(scalars=np.asarray(d, dtype=float)),
+                columns=rr.Scalars.columns(scalars=d),
             )
 
 
