@@ -376,7 +376,13 @@ def cmd_compare(a) -> int:
         md = _summary_markdown(
             "trailer-xval compare", params, gains, scenario, comp.physics_settings, table
         )
-        log_comparison(rrd, comp.trajectories, recording_id=rec_id, summary_markdown=md)
+        log_comparison(
+            rrd,
+            comp.trajectories,
+            recording_id=rec_id,
+            summary_markdown=md,
+            deviations=comp.deviation_profiles(),
+        )
         print(f"wrote {rrd}")
     if a.screenshot:
         from compare.rerun_log import ScreenshotError, render_screenshot

@@ -16,10 +16,12 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
+
 from compare.metrics import (
     CrossTrack,
     channel_difference,
-    cross_track,
+    cross_track_profile,
     overshoot,
     settling_distance,
 )
@@ -58,6 +60,8 @@ class PairMetrics:
     max_dtheta: float
     max_dbeta: float
     final_dy_B: float
+    profiles: dict[str, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict, repr=False)
+    """Per point, (s, d): a's s and its cross-track deviation from b (for plots)."""
 
     @property
     def label(self) -> str:
@@ -82,13 +86,15 @@ class PairMetrics:
 
 def pair_metrics(a: Trajectory, b: Trajectory, points=POINTS) -> PairMetrics:
     """Cross-track deviation of A, B, D and the angle differences between two runs."""
+    both = {p: cross_track_profile(a, b, p) for p in points}
     return PairMetrics(
         a=a.model,
         b=b.model,
-        cross_track={p: cross_track(a, b, p) for p in points},
+        cross_track={p: ct for p, (ct, _) in both.items()},
         max_dtheta=channel_difference(a, b, "theta"),
         max_dbeta=channel_difference(a, b, "beta"),
         final_dy_B=float(a["y_B"][-1] - b["y_B"][-1]),
+        profiles={p: prof for p, (_, prof) in both.items()},
     )
 
 
@@ -125,6 +131,10 @@ class Comparison:
             "response": self.response(),
             "versions": versions(),
         }
+
+    def deviation_profiles(self) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
+        """Profiles keyed as :func:`compare.rerun_log.log_comparison` takes them."""
+        return {f"{pm.a}_vs_{pm.b}": pm.profiles for pm in self.pairs.values()}
 
     def table(self) -> str:
         """The metric table printed by ``trailer-xval compare``."""

@@ -30,6 +30,7 @@ __all__ = [
     "CrossTrack",
     "channel_difference",
     "cross_track",
+    "cross_track_profile",
     "deviation_profile",
     "overshoot",
     "settling_distance",
@@ -132,9 +133,20 @@ def cross_track(a: Trajectory, b: Trajectory, point: str) -> CrossTrack:
 
     See the module docstring for the definition.
     """
+    return cross_track_profile(a, b, point)[0]
+
+
+def cross_track_profile(
+    a: Trajectory, b: Trajectory, point: str
+) -> tuple[CrossTrack, tuple[np.ndarray, np.ndarray]]:
+    """:func:`cross_track` and, from the same foot points, :func:`deviation_profile`."""
     best = None
+    profile = None
     for first, second in ((a, b), (b, a)):
-        dist, _, inside, _ = _one_way(first, second, point)
+        dist, s_foot, inside, ref = _one_way(first, second, point)
+        if first is a:
+            forward = (s_foot, inside, ref)
+            profile = (a["s"][inside], dist[inside])
         if not inside.any():
             continue
         d = dist[inside]
@@ -150,7 +162,7 @@ def cross_track(a: Trajectory, b: Trajectory, point: str) -> CrossTrack:
         raise ValueError(f"point {point}: the two paths do not overlap anywhere")
 
     # Along-track lag of a behind b, at equal times, measured along b's path.
-    _, s_foot, inside, (sb, tb) = _one_way(a, b, point)
+    s_foot, inside, (sb, tb) = forward
     ta = a["t"]
     lo, hi = (tb[0], tb[-1]) if tb[0] <= tb[-1] else (tb[-1], tb[0])
     timed = inside & (ta >= lo) & (ta <= hi)
@@ -161,7 +173,8 @@ def cross_track(a: Trajectory, b: Trajectory, point: str) -> CrossTrack:
         lag_max, lag_end = float(np.max(np.abs(lag))), float(lag[-1])
     else:
         lag_max = lag_end = 0.0
-    return CrossTrack(point, best[0], best[1], best[2], lag_max, lag_end, float(inside.mean()))
+    ct = CrossTrack(point, best[0], best[1], best[2], lag_max, lag_end, float(inside.mean()))
+    return ct, profile
 
 
 def channel_difference(a: Trajectory, b: Trajectory, channel: str) -> float:
@@ -169,7 +182,10 @@ def channel_difference(a: Trajectory, b: Trajectory, channel: str) -> float:
     sa, sb = a["s"], b["s"]
     sgn = 1.0 if (sb[-1] - sb[0]) >= 0 else -1.0
     order = np.argsort(sgn * sb)
-    lo, hi = sorted((max(sgn * sa[0], sgn * sb[0]), min(sgn * sa[-1], sgn * sb[-1])))
+    # No sorting here: lo > hi means the ranges do not overlap (sel is then empty);
+    # sorting them used to turn disjoint ranges into a spurious overlap.
+    lo = max(sgn * sa[0], sgn * sb[0])
+    hi = min(sgn * sa[-1], sgn * sb[-1])
     sel = (sgn * sa >= lo) & (sgn * sa <= hi)
     if not sel.any():
         return 0.0

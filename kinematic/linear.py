@@ -108,10 +108,17 @@ def cardan_roots(coeffs) -> list[complex]:
     p = c - b * b / 3.0
     q = 2.0 * b**3 / 27.0 - b * c / 3.0 + d
     disc = (q / 2.0) ** 2 + (p / 3.0) ** 3
-    scale = max(abs(p) / 3.0, abs(q) / 2.0) ** 2 if (p or q) else 0.0
-    if p == 0.0 and q == 0.0:
-        ts: list[complex] = [0.0, 0.0, 0.0]
-    elif abs(disc) <= 1e-14 * max(scale, 1e-300) and p != 0.0:
+    # Rounding errors of p, q (differences of terms of these sizes) and of disc. The
+    # repeated-root test compares disc with its own rounding error; a fixed
+    # 1e-14 * max(|p|/3, |q|/2)^2 mixed root^4 and root^6 and, for roots well below 1,
+    # merged distinct roots (0.1 % apart at |root| ~ 1e-4) into a double root.
+    eps = 2.220446049250313e-16
+    p_err = 4.0 * eps * max(abs(c), b * b / 3.0)
+    q_err = 4.0 * eps * max(2.0 * abs(b) ** 3 / 27.0, abs(b * c) / 3.0, abs(d))
+    disc_err = abs(q) * q_err + (p / 3.0) ** 2 * p_err
+    if abs(p) <= p_err and abs(q) <= q_err:
+        ts: list[complex] = [0.0, 0.0, 0.0]  # triple root (p = q = 0 to rounding)
+    elif abs(disc) <= disc_err and abs(p) > p_err:
         # Repeated root: t1 = 3q/p (simple), t2 = t3 = -3q/(2p) (double).
         ts = [3.0 * q / p, -1.5 * q / p, -1.5 * q / p]
     elif disc > 0.0:
