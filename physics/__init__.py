@@ -1,1 +1,6 @@
-"""PyBullet rigid-body tractor-trailer built from URDF, steered by the kinematic package's driver."""
+"""PyBullet rigid-body tractor-trailer built from URDF, steered by the kinematic driver.
+
+``physics.urdf_gen`` writes the URDF from ``VehicleParams`` and a ``VehicleBuild``;
+``physics.sim`` runs it in a DIRECT client, closed around the same HODF driver object that
+the kinematic models use. Depends on ``kinematic`` only.
+"""

@@ -1,0 +1,334 @@
+"""Benchmarks with targets: `python bench/run.py [--quick] [--json FILE]`.
+
+Everything is measured in one run, so that ratios hold on a noisy machine; each figure is
+the median over repeats. Prints a table and writes it as JSON (default
+bench/results.json). Timings live here, never in the tests.
+
+1. Closed-loop physics run vs bare ``stepSimulation`` of the same URDF for the same number
+   of steps (target <= 1.3x at 1/240 s, the driver at every step), and the wall time of a
+   45 m run at 0.22 m/s (target < 4 s).
+2. The linear model's closed-form response vs ``solve_ivp`` of the same system at rtol 1e-9
+   for 10,000 output points (target >= 20x).
+3. The default sweep with --jobs 1 and --jobs 2: speed-up (target >= 1.7x) and wall time
+   (target < 30 s with the Rerun file).
+4. Rerun logging of one compare run as a share of that run's wall time, excluding the
+   one-time ``import rerun`` (target < 5 %), and the import itself.
+5. Physics wall time at 15, 45 and 135 m (should grow linearly) and at 1/240 and 1/1000 s.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import platform
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import pybullet as pb
+from scipy.integrate import solve_ivp
+from scipy.linalg import expm
+
+from compare.comparison import compare_models
+from compare.provenance import versions
+from compare.sweep import DEFAULT_SPEEDS, run_sweep
+from kinematic import HODFDriver, LinearModel, Scenario, VehicleParams, default_gains
+from kinematic.linear import _recurrence, simulate_linear
+from physics.sim import PhysicsSettings, PhysicsSimulation, simulate_physics
+from physics.urdf_gen import WHEELS
+
+PARAMS = VehicleParams()
+GAINS = default_gains(PARAMS)
+
+
+def median_time(fn, repeats: int) -> tuple[float, list[float]]:
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times), times
+
+
+def driver_for(scenario: Scenario) -> HODFDriver:
+    return HODFDriver.for_scenario(scenario, GAINS)
+
+
+# -- 1. closed loop vs bare stepping ---------------------------------------------------------
+def bench_physics_overhead(repeats: int, scenario: Scenario) -> dict:
+    settings = PhysicsSettings()
+    driver = driver_for(scenario)
+    steps = len(simulate_physics(scenario, PARAMS, driver, settings)) - 1
+
+    def closed_loop():
+        simulate_physics(scenario, PARAMS, driver, settings)
+
+    def bare():
+        # Same URDF, same world, same start; the rear wheels are given their speed once and
+        # the body rolls: stepSimulation alone, without the driver, reads or commands.
+        with PhysicsSimulation(PARAMS, settings) as sim:
+            sim.start(scenario, driver)
+            cid = sim.cid
+            idx = [sim.joints[f"{w}_spin"] for w in WHEELS if w.startswith("rear")]
+            r = sim.build.rear_wheel_radius
+            pb.setJointMotorControlArray(
+                sim.body, idx, pb.VELOCITY_CONTROL,
+                targetVelocities=[scenario.speed / r] * 2,
+                forces=[sim.build.drive_effort] * 2, physicsClientId=cid,
+            )  # fmt: skip
+            t0 = time.perf_counter()
+            for _ in range(steps):
+                pb.stepSimulation(physicsClientId=cid)
+            return time.perf_counter() - t0
+
+    # Interleave the two so that machine noise hits both alike.
+    loop_times, bare_times, bare_total = [], [], []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        closed_loop()
+        loop_times.append(time.perf_counter() - t0)
+        t0 = time.perf_counter()
+        bare_times.append(bare())
+        bare_total.append(time.perf_counter() - t0)
+    # The closed-loop run includes building the world and settling (a fixed cost of about
+    # settle_time / time_step bare steps); the ratio compares like with like: the whole run
+    # against the whole bare run (world + settle + the same number of steps).
+    loop_med = statistics.median(loop_times)
+    bare_med = statistics.median(bare_total)
+    return {
+        "steps": steps,
+        "closed_loop_s": loop_med,
+        "bare_run_s": bare_med,
+        "bare_step_loop_only_s": statistics.median(bare_times),
+        "ratio": loop_med / bare_med,
+        "target_ratio": 1.3,
+        "target_wall_s": 4.0,
+        "ok": loop_med / bare_med <= 1.3 and loop_med < 4.0,
+    }
+
+
+# -- 2. closed form vs solve_ivp --------------------------------------------------------
+def bench_linear(repeats: int) -> dict:
+    scenario = Scenario(sample_distance=45.0 / 10_000)
+    driver = driver_for(scenario)
+    model = LinearModel(PARAMS, scenario.speed)
+    a_cl, b = model.closed_loop(driver)
+    n = 10_000
+    t = np.linspace(0.0, scenario.duration, n + 1)
+    x0 = np.zeros(3)
+
+    def closed_form():
+        m = np.zeros((4, 4))
+        m[:3, :3], m[:3, 3] = a_cl, b
+        return _recurrence(expm(m * (t[1] - t[0])), np.array([*x0, 1.0]), n + 1)[:, :3]
+
+    def ivp():
+        sol = solve_ivp(
+            lambda _t, x: a_cl @ x + b,
+            (0.0, t[-1]),
+            x0,
+            method="DOP853",
+            t_eval=t,
+            rtol=1e-9,
+            atol=1e-12,
+        )
+        return sol.y.T
+
+    err = float(np.max(np.abs(closed_form()[:, 1] - ivp()[:, 1])))
+    cf, _ = median_time(closed_form, repeats * 5)
+    iv, _ = median_time(ivp, repeats * 5)
+    full_cf, _ = median_time(lambda: simulate_linear(scenario, PARAMS, driver), repeats * 5)
+    full_iv, _ = median_time(
+        lambda: simulate_linear(scenario, PARAMS, driver, method="ivp"), repeats * 5
+    )
+    return {
+        "output_points": n + 1,
+        "closed_form_s": cf,
+        "solve_ivp_s": iv,
+        "ratio": iv / cf,
+        "max_abs_y_B_difference_m": err,
+        "simulate_linear_closed_form_s": full_cf,
+        "simulate_linear_ivp_s": full_iv,
+        "simulate_linear_ratio": full_iv / full_cf,
+        "target_ratio": 20.0,
+        "ok": iv / cf >= 20.0,
+    }
+
+
+# -- 3. sweep speed-up --------------------------------------------------------------------
+def bench_sweep(repeats: int) -> dict:
+    scenario = Scenario(speed=DEFAULT_SPEEDS[0])
+    driver = driver_for(scenario)
+    out = {}
+    for jobs in (1, 2):
+        out[jobs], _ = median_time(
+            lambda jobs=jobs: run_sweep(
+                DEFAULT_SPEEDS, scenario, PARAMS, driver, jobs=jobs, progress=False
+            ),
+            repeats,
+        )
+    # The main job as a user runs it: the CLI with its defaults, Rerun file included.
+    with tempfile.TemporaryDirectory() as tmp:
+        cli, _ = median_time(
+            lambda: subprocess.run(
+                [sys.executable, "-m", "compare.cli", "sweep", "--no-progress"],
+                cwd=tmp,
+                check=True,
+                capture_output=True,
+            ),
+            repeats,
+        )
+    return {
+        "jobs1_s": out[1],
+        "jobs2_s": out[2],
+        "speedup": out[1] / out[2],
+        "cli_default_sweep_s": cli,
+        "target_speedup": 1.7,
+        "target_cli_s": 30.0,
+        "ok": out[1] / out[2] >= 1.7 and cli < 30.0,
+    }
+
+
+# -- 4. Rerun share -------------------------------------------------------------------------
+def bench_rerun(repeats: int) -> dict:
+    import_cmd = (
+        "import time; t = time.perf_counter(); import rerun; print(time.perf_counter() - t)"
+    )
+    imports = [
+        float(subprocess.check_output([sys.executable, "-c", import_cmd], text=True))
+        for _ in range(repeats)
+    ]
+    from compare.rerun_log import log_comparison  # the one-time import, outside the timing
+
+    scenario = Scenario()
+    driver = driver_for(scenario)
+    shares, logs, runs = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        for i in range(repeats):
+            t0 = time.perf_counter()
+            comp = compare_models(scenario, PARAMS, driver)
+            t1 = time.perf_counter()
+            log_comparison(
+                Path(tmp) / f"c{i}.rrd",
+                comp.trajectories,
+                recording_id=f"bench{i}",
+                summary_markdown=comp.table(),
+            )
+            t2 = time.perf_counter()
+            logs.append(t2 - t1)
+            runs.append(t2 - t0)
+            shares.append((t2 - t1) / (t2 - t0))
+    share = statistics.median(shares)
+    return {
+        "import_rerun_s": statistics.median(imports),
+        "logging_s": statistics.median(logs),
+        "compare_run_s": statistics.median(runs),
+        "share": share,
+        "target_share": 0.05,
+        "ok": share < 0.05,
+    }
+
+
+# -- 5. growth -----------------------------------------------------------------------------
+def bench_growth(repeats: int, distances=(15.0, 45.0, 135.0)) -> dict:
+    rows = {}
+    for dist in distances:
+        sc = Scenario(distance=dist)
+        rows[f"distance_{dist:g}m_s"], _ = median_time(
+            lambda sc=sc: simulate_physics(sc, PARAMS, driver_for(sc)), repeats
+        )
+    per_m = [rows[f"distance_{d:g}m_s"] / d for d in distances]
+    sc = Scenario()
+    for name, dt in (("dt_1_240_s", 1 / 240), ("dt_1_1000_s", 1 / 1000)):
+        settings = PhysicsSettings(time_step=dt)
+        rows[name], _ = median_time(
+            lambda s=settings: simulate_physics(sc, PARAMS, driver_for(sc), s), repeats
+        )
+    rows["seconds_per_metre"] = per_m
+    rows["linearity_135_over_15_per_metre"] = per_m[-1] / per_m[0]
+    rows["dt_cost_ratio_1000_over_240"] = rows["dt_1_1000_s"] / rows["dt_1_240_s"]
+    return rows
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    ap.add_argument("--repeats", type=int, default=3, help="repeats per figure (median)")
+    ap.add_argument("--json", default=str(Path(__file__).with_name("results.json")))
+    args = ap.parse_args(argv)
+    r = args.repeats
+    t0 = time.perf_counter()
+    res = {
+        "machine": {
+            "cpus": os.cpu_count(),
+            "platform": platform.platform(),
+            "processor": platform.processor() or platform.machine(),
+        },
+        "versions": versions(),
+        "repeats": r,
+        "physics_overhead": bench_physics_overhead(r, Scenario()),
+        "linear_closed_form": bench_linear(r),
+        "sweep": bench_sweep(r),
+        "rerun": bench_rerun(r),
+        "growth": bench_growth(r),
+    }
+    res["bench_wall_s"] = time.perf_counter() - t0
+    Path(args.json).write_text(json.dumps(res, indent=2) + "\n")
+    p, lin, sw, rr, g = (
+        res[k] for k in ("physics_overhead", "linear_closed_form", "sweep", "rerun", "growth")
+    )
+    rows = [
+        ("physics 45 m @ 0.22 m/s, closed loop", f"{p['closed_loop_s']:.2f} s", "< 4 s"),
+        ("  vs bare stepSimulation run", f"{p['ratio']:.2f}x ({p['bare_run_s']:.2f} s)", "<= 1.3x"),
+        (
+            "linear closed form vs solve_ivp, 10k pts",
+            f"{lin['ratio']:.0f}x ({lin['closed_form_s'] * 1e3:.2f} vs "
+            f"{lin['solve_ivp_s'] * 1e3:.1f} ms)",
+            ">= 20x",
+        ),
+        ("  whole simulate_linear", f"{lin['simulate_linear_ratio']:.1f}x", "-"),
+        (
+            "default sweep --jobs 1 / --jobs 2",
+            f"{sw['jobs1_s']:.1f} s / {sw['jobs2_s']:.1f} s = {sw['speedup']:.2f}x",
+            ">= 1.7x",
+        ),
+        (
+            "trailer-xval sweep (defaults, .rrd incl.)",
+            f"{sw['cli_default_sweep_s']:.1f} s",
+            "< 30 s",
+        ),
+        (
+            "Rerun logging share of a compare run",
+            f"{rr['share'] * 100:.1f} % ({rr['logging_s']:.2f} of {rr['compare_run_s']:.2f} s)",
+            "< 5 %",
+        ),
+        ("import rerun (fresh interpreter)", f"{rr['import_rerun_s']:.2f} s", "-"),
+        (
+            "physics 15 / 45 / 135 m",
+            " / ".join(f"{g[f'distance_{d:g}m_s']:.2f}" for d in (15, 45, 135)) + " s",
+            "linear",
+        ),
+        ("  s per metre, 135 m over 15 m", f"{g['linearity_135_over_15_per_metre']:.2f}", "~1"),
+        (
+            "physics dt 1/240 vs 1/1000 s",
+            f"{g['dt_1_240_s']:.2f} / {g['dt_1_1000_s']:.2f} s "
+            f"({g['dt_cost_ratio_1000_over_240']:.2f}x)",
+            "-",
+        ),
+    ]
+    w = max(len(a) for a, _, _ in rows)
+    print(f"{'benchmark':<{w}}  {'median':<36} target")
+    for a, b, c in rows:
+        print(f"{a:<{w}}  {b:<36} {c}")
+    print(f"machine: {res['machine']}; repeats {r}; wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,498 @@
+"""Generate the tractor-trailer URDF from the seed's geometry (Table 3) and a build sheet.
+
+Frames (URDF, all right-handed, x forward, y left, z up)
+------------------------------------------------------
+* ``tractor`` (root link): origin at B, the rear-axle centre, at the height of the rear
+  wheel centres. A, the front-axle centre, is at ``(l1, 0, r_front - r_rear)``.
+* ``front_left_knuckle`` / ``front_right_knuckle``: origins at the front wheel centres,
+  ``(l1, +-track_front/2, r_front - r_rear)``; joints ``steer_left`` / ``steer_right``
+  (revolute about z).
+* ``front_left_wheel`` ... ``trailer_right_wheel``: origins at the wheel centres; spin
+  joints (continuous about y, positive = rolling forward).
+* ``trailer``: origin at C, ``h`` behind B at ``hitch_height``; joint ``hitch`` (revolute
+  about z, the joint angle is beta). D, the trailer-axle centre, is at
+  ``(-l2, 0, r_trailer - hitch_height)`` in this frame.
+
+Every inertial frame has no rotation, and wheel and knuckle inertials sit at the link
+origin, so the link COM velocity that PyBullet reports is the wheel-centre velocity.
+Wheel collisions are spheres (see ``shared/notes/pybullet-vehicle.md``), visuals cylinders.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from kinematic.params import VehicleParams, check_range
+
+__all__ = [
+    "DEFAULT_URDF_NAME",
+    "JOINT_NAMES",
+    "LINK_NAMES",
+    "WHEELS",
+    "VehicleBuild",
+    "generate_urdf",
+    "main",
+    "write_urdf",
+]
+
+DEFAULT_URDF_NAME = "tractor_trailer.urdf"
+
+#: Wheel names, in the order the simulation reports per-wheel channels.
+WHEELS = (
+    "front_left",
+    "front_right",
+    "rear_left",
+    "rear_right",
+    "trailer_left",
+    "trailer_right",
+)
+#: Links other than the root link ``tractor``, in URDF order.
+LINK_NAMES = (
+    "front_left_knuckle",
+    "front_left_wheel",
+    "front_right_knuckle",
+    "front_right_wheel",
+    "rear_left_wheel",
+    "rear_right_wheel",
+    "trailer",
+    "trailer_left_wheel",
+    "trailer_right_wheel",
+)
+#: Joints, in URDF order (the child link of each is the entry of LINK_NAMES at its index).
+JOINT_NAMES = (
+    "steer_left",
+    "front_left_spin",
+    "steer_right",
+    "front_right_spin",
+    "rear_left_spin",
+    "rear_right_spin",
+    "hitch",
+    "trailer_left_spin",
+    "trailer_right_spin",
+)
+
+
+@dataclass(frozen=True)
+class VehicleBuild:
+    """Masses and sizes of the rigid-body vehicle (everything Table 3 does not give).
+
+    Defaults: a small tractor of about 1.22 t with a rear-heavy chassis and a trailer of
+    0.6 t whose centre of mass is ahead of its axle, so the hitch carries a down load.
+
+    Attributes
+    ----------
+    tractor_mass : float
+        Tractor chassis (without wheels and knuckles), kg.
+    tractor_com_x : float
+        Chassis COM ahead of B, m (0.5 m: about 38 % of the chassis weight on the front
+        axle).
+    tractor_com_z : float
+        Chassis COM above B, m.
+    tractor_size : tuple of float
+        Chassis box, length x width x height, m; its inertia about the COM is that of a
+        uniform box of this size. The box is also the chassis collision shape, centred on
+        the COM.
+    trailer_mass : float
+        Trailer body (without wheels), kg.
+    trailer_com_x : float
+        Trailer COM ahead of D, m (> 0: positive hitch load).
+    trailer_com_z : float
+        Trailer COM above the hitch height, m.
+    trailer_size : tuple of float
+        Trailer box, length x width x height, m (inertia and collision, as for the tractor).
+    rear_wheel_radius, front_wheel_radius, trailer_wheel_radius : float
+        Wheel radii, m.
+    rear_wheel_width, front_wheel_width, trailer_wheel_width : float
+        Wheel widths, m (visual and inertia only: the collision is a sphere).
+    rear_wheel_mass, front_wheel_mass, trailer_wheel_mass : float
+        Mass of one wheel, kg.
+    knuckle_mass : float
+        Mass of one steering knuckle, kg.
+    knuckle_inertia : float
+        Principal moment of inertia of a knuckle about each axis, kg m^2.
+    track_front, track_rear, track_trailer : float
+        Distance between the wheel centres of an axle, m.
+    hitch_height : float
+        Height of the hitch C above the ground, m.
+    steer_limit : float
+        Steering joint limit, +-rad: wide enough for the inner wheel at the driver's 35 deg
+        bicycle limit (43.6 deg for Table 3 with a 1.0 m track).
+    steer_effort : float
+        Steering joint torque limit, N m.
+    steer_velocity : float
+        Steering joint velocity limit written in the URDF, rad/s (the simulation applies
+        its own steering-rate limit).
+    drive_effort : float
+        Torque limit of a driven rear wheel, N m.
+    hitch_limit : float
+        Hitch joint limit, +-rad (mechanical stop; the simulation's jackknife limit is lower).
+    """
+
+    tractor_mass: float = 1100.0
+    tractor_com_x: float = 0.5
+    tractor_com_z: float = 0.1
+    tractor_size: tuple[float, float, float] = (2.2, 1.0, 0.6)
+    trailer_mass: float = 570.0
+    trailer_com_x: float = 0.2
+    trailer_com_z: float = 0.1
+    trailer_size: tuple[float, float, float] = (2.0, 1.2, 0.5)
+    rear_wheel_radius: float = 0.45
+    front_wheel_radius: float = 0.30
+    trailer_wheel_radius: float = 0.30
+    rear_wheel_width: float = 0.30
+    front_wheel_width: float = 0.20
+    trailer_wheel_width: float = 0.20
+    rear_wheel_mass: float = 40.0
+    front_wheel_mass: float = 15.0
+    trailer_wheel_mass: float = 15.0
+    knuckle_mass: float = 5.0
+    knuckle_inertia: float = 0.02
+    track_front: float = 1.0
+    track_rear: float = 1.0
+    track_trailer: float = 1.2
+    hitch_height: float = 0.45
+    steer_limit: float = 1.0
+    steer_effort: float = 2000.0
+    steer_velocity: float = 10.0
+    drive_effort: float = 5000.0
+    hitch_limit: float = 1.5
+
+    def __post_init__(self) -> None:
+        for name in (
+            "tractor_mass",
+            "trailer_mass",
+            "rear_wheel_mass",
+            "front_wheel_mass",
+            "trailer_wheel_mass",
+            "knuckle_mass",
+        ):
+            check_range(name, getattr(self, name), 0.0, 1e6, lo_open=True)
+        for name in (
+            "rear_wheel_radius",
+            "front_wheel_radius",
+            "trailer_wheel_radius",
+            "rear_wheel_width",
+            "front_wheel_width",
+            "trailer_wheel_width",
+            "track_front",
+            "track_rear",
+            "track_trailer",
+            "hitch_height",
+            "knuckle_inertia",
+            "steer_effort",
+            "steer_velocity",
+            "drive_effort",
+        ):
+            check_range(name, getattr(self, name), 0.0, 1e6, lo_open=True)
+        for name in ("tractor_com_x", "tractor_com_z", "trailer_com_x", "trailer_com_z"):
+            check_range(name, getattr(self, name), -100.0, 100.0)
+        for name in ("tractor_size", "trailer_size"):
+            size = getattr(self, name)
+            if len(size) != 3:
+                raise ValueError(
+                    f"{name} = {size!r} is not allowed: must be (length, width, height)"
+                )
+            for i, v in enumerate(size):
+                check_range(f"{name}[{i}]", v, 0.0, 100.0, lo_open=True)
+        check_range("steer_limit", self.steer_limit, 0.0, math.pi / 2, lo_open=True, hi_open=True)
+        check_range("hitch_limit", self.hitch_limit, 0.0, math.pi, lo_open=True)
+
+    @property
+    def tractor_total_mass(self) -> float:
+        """Chassis, four wheels and two knuckles, kg."""
+        return self.tractor_mass + 2 * (
+            self.rear_wheel_mass + self.front_wheel_mass + self.knuckle_mass
+        )
+
+    @property
+    def trailer_total_mass(self) -> float:
+        """Trailer body and two wheels, kg."""
+        return self.trailer_mass + 2 * self.trailer_wheel_mass
+
+    @property
+    def total_mass(self) -> float:
+        """Whole combination, kg."""
+        return self.tractor_total_mass + self.trailer_total_mass
+
+    def wheel_radius(self, wheel: str) -> float:
+        """Radius of one of :data:`WHEELS`, m."""
+        axle = wheel.split("_")[0]
+        return {
+            "front": self.front_wheel_radius,
+            "rear": self.rear_wheel_radius,
+            "trailer": self.trailer_wheel_radius,
+        }[axle]
+
+    def to_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+def _f(x: float) -> str:
+    """Deterministic shortest round-trip text of a float (``repr``), no ``-0``."""
+    x = float(x)
+    if x == 0.0:
+        x = 0.0
+    return repr(x)
+
+
+def _v(*xs: float) -> str:
+    return " ".join(_f(x) for x in xs)
+
+
+def _box_inertia(m: float, a: float, b: float, c: float) -> tuple[float, float, float]:
+    """Principal moments of a uniform box a x b x c (along x, y, z) of mass m, kg m^2."""
+    return (m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12)
+
+
+def _wheel_inertia(m: float, r: float, w: float) -> tuple[float, float, float]:
+    """Principal moments of a uniform disc of radius r, width w, axis y, kg m^2."""
+    side = m * (3 * r * r + w * w) / 12
+    return (side, m * r * r / 2, side)
+
+
+def _inertial(m: float, xyz: tuple[float, float, float], moments: tuple[float, ...]) -> str:
+    ixx, iyy, izz = moments
+    return (
+        "    <inertial>\n"
+        f'      <origin xyz="{_v(*xyz)}" rpy="0 0 0"/>\n'
+        f'      <mass value="{_f(m)}"/>\n'
+        f'      <inertia ixx="{_f(ixx)}" ixy="0" ixz="0" iyy="{_f(iyy)}" iyz="0"'
+        f' izz="{_f(izz)}"/>\n'
+        "    </inertial>\n"
+    )
+
+
+def _box_link(name: str, m: float, com: tuple[float, float, float], size: tuple[float, ...]) -> str:
+    geom = f'<box size="{_v(*size)}"/>'
+    return (
+        f'  <link name="{name}">\n' + _inertial(m, com, _box_inertia(m, *size)) + "    <visual>\n"
+        f'      <origin xyz="{_v(*com)}" rpy="0 0 0"/>\n'
+        f"      <geometry>{geom}</geometry>\n"
+        '      <material name="body"/>\n'
+        "    </visual>\n"
+        "    <collision>\n"
+        f'      <origin xyz="{_v(*com)}" rpy="0 0 0"/>\n'
+        f"      <geometry>{geom}</geometry>\n"
+        "    </collision>\n"
+        "  </link>\n"
+    )
+
+
+def _wheel_link(name: str, m: float, r: float, w: float) -> str:
+    half_pi = _f(math.pi / 2)
+    return (
+        f'  <link name="{name}">\n'
+        + _inertial(m, (0.0, 0.0, 0.0), _wheel_inertia(m, r, w))
+        + "    <visual>\n"
+        f'      <origin xyz="0 0 0" rpy="{half_pi} 0 0"/>\n'
+        f'      <geometry><cylinder radius="{_f(r)}" length="{_f(w)}"/></geometry>\n'
+        '      <material name="tyre"/>\n'
+        "    </visual>\n"
+        "    <collision>\n"
+        '      <origin xyz="0 0 0" rpy="0 0 0"/>\n'
+        f'      <geometry><sphere radius="{_f(r)}"/></geometry>\n'
+        "    </collision>\n"
+        "  </link>\n"
+    )
+
+
+def _knuckle_link(name: str, m: float, inertia: float) -> str:
+    # No geometry: a knuckle is a massive frame only (inertia comes from the file).
+    return (
+        f'  <link name="{name}">\n' + _inertial(m, (0.0, 0.0, 0.0), (inertia,) * 3) + "  </link>\n"
+    )
+
+
+def _joint(
+    name: str,
+    kind: str,
+    parent: str,
+    child: str,
+    xyz: tuple[float, float, float],
+    axis: tuple[float, float, float],
+    limit: tuple[float, float, float, float] | None = None,
+    effort_velocity: tuple[float, float] | None = None,
+) -> str:
+    out = (
+        f'  <joint name="{name}" type="{kind}">\n'
+        f'    <parent link="{parent}"/>\n'
+        f'    <child link="{child}"/>\n'
+        f'    <origin xyz="{_v(*xyz)}" rpy="0 0 0"/>\n'
+        f'    <axis xyz="{_v(*axis)}"/>\n'
+    )
+    if limit is not None:
+        lo, hi, effort, vel = limit
+        out += (
+            f'    <limit lower="{_f(lo)}" upper="{_f(hi)}" effort="{_f(effort)}"'
+            f' velocity="{_f(vel)}"/>\n'
+        )
+    elif effort_velocity is not None:
+        out += (
+            f'    <limit effort="{_f(effort_velocity[0])}" velocity="{_f(effort_velocity[1])}"/>\n'
+        )
+    out += '    <dynamics damping="0" friction="0"/>\n  </joint>\n'
+    return out
+
+
+def generate_urdf(
+    params: VehicleParams = VehicleParams(),  # noqa: B008 (frozen dataclass)
+    build: VehicleBuild = VehicleBuild(),
+) -> str:
+    """The URDF text of the tractor-trailer for ``params`` (Table 3 geometry) and ``build``.
+
+    The text is a deterministic function of its arguments (floats written with ``repr``).
+
+    Parameters
+    ----------
+    params : VehicleParams
+        l1 (A to B), h (B to C) and l2 (C to D), m.
+    build : VehicleBuild
+        Masses, inertias, wheel sizes, tracks and joint limits.
+
+    Returns
+    -------
+    str
+        URDF XML.
+    """
+    b = build
+    l1, h, l2 = params.l1, params.h, params.l2  # Table 3
+    rr, rf, rt = b.rear_wheel_radius, b.front_wheel_radius, b.trailer_wheel_radius
+    z_front = rf - rr  # front wheel centres relative to B
+    z_hitch = b.hitch_height - rr  # C relative to B
+    z_trailer = rt - b.hitch_height  # trailer wheel centres relative to C
+    drive_limit = (b.drive_effort, 1000.0)
+    free_spin = (1000.0, 1000.0)
+    header = (
+        '<?xml version="1.0"?>\n'
+        "<!-- Generated by physics/urdf_gen.py (python -m physics.urdf_gen): do not edit. -->\n"
+        f"<!-- VehicleParams: l1 = {_f(l1)} m, h = {_f(h)} m, l2 = {_f(l2)} m -->\n"
+        f"<!-- total mass {_f(b.total_mass)} kg; see urdf/README.md -->\n"
+        '<robot name="tractor_trailer">\n'
+        '  <material name="body"><color rgba="0.8 0.3 0.1 1"/></material>\n'
+        '  <material name="tyre"><color rgba="0.1 0.1 0.1 1"/></material>\n'
+    )
+    parts = [header]
+    parts.append(
+        _box_link(
+            "tractor", b.tractor_mass, (b.tractor_com_x, 0.0, b.tractor_com_z), b.tractor_size
+        )
+    )
+    steer = (-b.steer_limit, b.steer_limit, b.steer_effort, b.steer_velocity)
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        knuckle = f"front_{side}_knuckle"
+        wheel = f"front_{side}_wheel"
+        parts.append(_knuckle_link(knuckle, b.knuckle_mass, b.knuckle_inertia))
+        parts.append(_wheel_link(wheel, b.front_wheel_mass, rf, b.front_wheel_width))
+        parts.append(
+            _joint(
+                f"steer_{side}",
+                "revolute",
+                "tractor",
+                knuckle,
+                (l1, sign * b.track_front / 2, z_front),  # A = (l1, 0): Table 3 l1
+                (0.0, 0.0, 1.0),
+                limit=steer,
+            )
+        )
+        parts.append(
+            _joint(
+                f"front_{side}_spin",
+                "continuous",
+                knuckle,
+                wheel,
+                (0.0, 0.0, 0.0),
+                (0.0, 1.0, 0.0),
+                effort_velocity=free_spin,
+            )
+        )
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        wheel = f"rear_{side}_wheel"
+        parts.append(_wheel_link(wheel, b.rear_wheel_mass, rr, b.rear_wheel_width))
+        parts.append(
+            _joint(
+                f"rear_{side}_spin",
+                "continuous",
+                "tractor",
+                wheel,
+                (0.0, sign * b.track_rear / 2, 0.0),  # B = link origin
+                (0.0, 1.0, 0.0),
+                effort_velocity=drive_limit,
+            )
+        )
+    parts.append(
+        _box_link(
+            "trailer",
+            b.trailer_mass,
+            (-l2 + b.trailer_com_x, 0.0, b.trailer_com_z),
+            b.trailer_size,
+        )
+    )
+    parts.append(
+        _joint(
+            "hitch",
+            "revolute",
+            "tractor",
+            "trailer",
+            (-h, 0.0, z_hitch),  # C = (-h, 0): Table 3 h
+            (0.0, 0.0, 1.0),
+            limit=(-b.hitch_limit, b.hitch_limit, 0.0, 1000.0),
+        )
+    )
+    for side, sign in (("left", 1.0), ("right", -1.0)):
+        wheel = f"trailer_{side}_wheel"
+        parts.append(_wheel_link(wheel, b.trailer_wheel_mass, rt, b.trailer_wheel_width))
+        parts.append(
+            _joint(
+                f"trailer_{side}_spin",
+                "continuous",
+                "trailer",
+                wheel,
+                (-l2, sign * b.track_trailer / 2, z_trailer),  # D = (-l2, 0): Table 3 l2
+                (0.0, 1.0, 0.0),
+                effort_velocity=free_spin,
+            )
+        )
+    parts.append("</robot>\n")
+    return "".join(parts)
+
+
+def write_urdf(
+    path: str | Path,
+    params: VehicleParams = VehicleParams(),  # noqa: B008 (frozen dataclass)
+    build: VehicleBuild = VehicleBuild(),
+) -> Path:
+    """Write :func:`generate_urdf` ``(params, build)`` to ``path``; returns the path."""
+    path = Path(path)
+    path.write_text(generate_urdf(params, build))
+    return path
+
+
+def default_urdf_source_path() -> Path:
+    """The checked-in Table 3 URDF in the source tree (``urdf/tractor_trailer.urdf``)."""
+    return Path(__file__).resolve().parent.parent / "urdf" / DEFAULT_URDF_NAME
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Regenerate the checked-in Table 3 URDF (or write it to ``--output``)."""
+    parser = argparse.ArgumentParser(
+        prog="python -m physics.urdf_gen",
+        description="Write the Table 3 tractor-trailer URDF generated from the default "
+        "VehicleParams and VehicleBuild.",
+    )
+    parser.add_argument(
+        "--output",
+        type=Path,
+        default=default_urdf_source_path(),
+        help="file to write (default: the checked-in urdf/tractor_trailer.urdf)",
+    )
+    args = parser.parse_args(argv)
+    path = write_urdf(args.output)
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
