@@ -256,23 +256,21 @@ class LinearModel:
         return closed_loop_char_poly(self.params, k1, k2, k3, self.speed)
 
 
-def _recurrence(phi: np.ndarray, z0: np.ndarray, count: int, block: int = 64) -> np.ndarray:
-    """``z_k = phi^k z0`` for k < count, as the recurrence ``z_{k+1} = phi z_k`` evaluated in
-    blocks: the powers ``phi^i`` (i < block) and the block starts ``phi^(block j) z0`` are
-    built by repeated multiplication, then combined in one vectorised product. Same
-    products as the plain recurrence, without a Python loop per sample."""
-    powers = np.empty((block, *phi.shape))
-    powers[0] = np.eye(len(phi))
-    for i in range(1, block):
-        powers[i] = phi @ powers[i - 1]
-    step = phi @ powers[-1]  # phi^block
-    n_blocks = -(-count // block)
-    starts = np.empty((n_blocks, len(z0)))
-    starts[0] = z0
-    for j in range(1, n_blocks):
-        starts[j] = step @ starts[j - 1]
-    z = np.einsum("ikl,jl->jik", powers, starts).reshape(-1, len(z0))
-    return z[:count]
+def _recurrence(phi: np.ndarray, z0: np.ndarray, count: int) -> np.ndarray:
+    """``z_k = phi^k z0`` for k < count: the recurrence ``z_{k+1} = phi z_k``, by doubling.
+
+    The first m samples, multiplied by ``phi^m``, give the next m; ``phi^m`` is squared
+    along. About log2(count) vectorised products instead of a Python loop per sample; the
+    round-off grows with log2(count) products instead of count.
+    """
+    z = np.empty((len(z0), 1 << max(0, (count - 1).bit_length())))  # columns are samples
+    z[:, 0] = z0
+    m, power = 1, phi  # power = phi^m
+    while m < count:
+        np.matmul(power, z[:, :m], out=z[:, m : 2 * m])
+        power = power @ power
+        m *= 2
+    return z[:, :count].T
 
 
 def simulate_linear(
