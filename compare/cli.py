@@ -20,6 +20,16 @@ __all__ = ["main"]
 PROG = "trailer-xval"
 _REAL = r"(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
 _NEGATIVE_NUMBER = rf"^-{_REAL}(j|[-+]{_REAL}j)?$"
+PHYSICS_OPTIONS = (
+    "time_step",
+    "friction",
+    "steer_rate",
+    "contact_stiffness",
+    "contact_damping",
+    "physics_start",
+    "tractor_mass",
+    "trailer_mass",
+)
 
 
 class UserError(Exception):
@@ -173,6 +183,18 @@ def _add_physics(p: argparse.ArgumentParser) -> None:
         default=None,
         help="no-slip: start rolling as the kinematic model assumes; straight: zero yaw rate",
     )
+    g.add_argument(
+        "--tractor-mass",
+        type=positive_float,
+        default=None,
+        help="tractor chassis mass without wheels, kg (default 1100)",
+    )
+    g.add_argument(
+        "--trailer-mass",
+        type=positive_float,
+        default=None,
+        help="trailer body mass without wheels, kg (default 570)",
+    )
 
 
 # -- building the objects from arguments ----------------------------------------------
@@ -234,6 +256,18 @@ def _physics_settings(a):
     return PhysicsSettings(**kw)
 
 
+def _build(a):
+    """The rigid body's masses and sizes: the defaults, with the masses given on the CLI."""
+    from physics.urdf_gen import VehicleBuild
+
+    kw = {}
+    if a.tractor_mass is not None:
+        kw["tractor_mass"] = a.tractor_mass
+    if a.trailer_mass is not None:
+        kw["trailer_mass"] = a.trailer_mass
+    return VehicleBuild(**kw)
+
+
 def _gains_line(g) -> str:
     return f"K1 = {g.K1:.4f}, K2 = {g.K2:.4f} rad/m, K3 = {g.K3:.4f}"
 
@@ -287,14 +321,7 @@ def cmd_simulate(a) -> int:
     scenario = _scenario(a)
     steering = _steering(a, scenario, gains)
     if a.model != "physics":
-        for opt in (
-            "time_step",
-            "friction",
-            "steer_rate",
-            "contact_stiffness",
-            "contact_damping",
-            "physics_start",
-        ):
+        for opt in PHYSICS_OPTIONS:
             if getattr(a, opt) is not None:
                 raise UserError(
                     f"--{opt.replace('_', '-')} applies to --model physics only, "
@@ -319,7 +346,7 @@ def cmd_simulate(a) -> int:
         else:
             from physics.sim import simulate_physics
 
-            traj = simulate_physics(scenario, params, steering, _physics_settings(a))
+            traj = simulate_physics(scenario, params, steering, _physics_settings(a), _build(a))
     for w in caught:
         print(f"{PROG}: warning: {w.message}", file=sys.stderr)
     out = Path(a.out)
@@ -355,7 +382,7 @@ def cmd_compare(a) -> int:
     settings = _physics_settings(a)
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        comp = compare_models(scenario, params, steering, settings)
+        comp = compare_models(scenario, params, steering, settings, _build(a))
     for w in caught:
         print(f"{PROG}: warning: {w.message}", file=sys.stderr)
     table = comp.table()
@@ -406,9 +433,7 @@ def cmd_sweep(a) -> int:
     scenario = _scenario(a, speed=a.speeds[0])
     steering = _steering(a, scenario, gains)
     settings = _physics_settings(a)
-    from physics.urdf_gen import VehicleBuild
-
-    build = VehicleBuild()
+    build = _build(a)
     out_json = Path(a.json) if a.json else None
     out_csv = Path(a.csv) if a.csv else None
     for path in (out_json, out_csv, a.rrd, a.plot):
@@ -425,7 +450,11 @@ def cmd_sweep(a) -> int:
             "speeds": list(a.speeds),
             "tolerance": a.tolerance,
             "physics_settings": settings.to_dict(),
-            "build": build.to_dict() if hasattr(build, "to_dict") else str(build),
+            "build": build.to_dict(),
+            "masses_kg": {
+                "tractor": build.tractor_total_mass,
+                "trailer": build.trailer_total_mass,
+            },
             "reference": "exact no-slip kinematic model (speed-invariant in s, computed once "
             "per direction)",
             "metric": "max cross-track deviation of A, B, D from the exact model (m)",
@@ -454,10 +483,14 @@ def cmd_sweep(a) -> int:
         progress=not a.no_progress,
     )
     print(
-        f"physics vs exact kinematic model, max cross-track deviation; gains "
-        f"{_gains_line(gains)}; start {scenario.start}, physics start {settings.start}, "
-        f"friction {settings.friction}, contact stiffness {settings.contact_stiffness:g}, "
-        f"time step {settings.time_step:.6g} s"
+        f"PyBullet rigid body vs exact no-slip kinematic model, max cross-track deviation\n"
+        f"  driver: {_gains_line(gains)}, guide {a.guide}; H = {scenario.lane_width} m, "
+        f"{scenario.distance} m, start {scenario.start}\n"
+        f"  engine: physics start {settings.start}, friction {settings.friction}, contact "
+        f"stiffness {settings.contact_stiffness:g} N/m, damping {settings.contact_damping:g} "
+        f"N s/m, time step {settings.time_step:.6g} s, steer rate {settings.steer_rate:g} rad/s\n"
+        f"  masses: tractor {build.tractor_total_mass:g} kg, trailer "
+        f"{build.trailer_total_mass:g} kg"
     )
     print(sw.table(res.rows))
     print(res.limit.line())

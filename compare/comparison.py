@@ -107,6 +107,7 @@ class Comparison:
     trajectories: dict[str, Trajectory]
     pairs: dict[str, PairMetrics]
     physics_settings: dict[str, Any] = field(default_factory=dict)
+    build: dict[str, Any] = field(default_factory=dict)
 
     def response(self) -> dict[str, dict[str, float | None]]:
         """Overshoot of y_B past H and settling distance (1 % of H) per model."""
@@ -123,6 +124,7 @@ class Comparison:
             "scenario": self.scenario.to_dict(),
             "steering": any_traj.steering,
             "physics_settings": self.physics_settings,
+            "build": self.build,
             "status": {
                 n: {"status": t.status, "message": t.message, "flags": t.flags}
                 for n, t in self.trajectories.items()
@@ -168,6 +170,7 @@ def compare_trajectories(
     params: VehicleParams,
     trajectories: dict[str, Trajectory],
     physics_settings: dict[str, Any] | None = None,
+    build: dict[str, Any] | None = None,
 ) -> Comparison:
     """Metrics for every pair of :data:`PAIRS` whose two models are present."""
     pairs = {
@@ -175,7 +178,7 @@ def compare_trajectories(
         for a, b in PAIRS
         if a in trajectories and b in trajectories
     }
-    return Comparison(scenario, params, trajectories, pairs, physics_settings or {})
+    return Comparison(scenario, params, trajectories, pairs, physics_settings or {}, build or {})
 
 
 def compare_models(
@@ -207,5 +210,13 @@ def compare_models(
         "physics": simulate_physics(scenario, params, steering, settings, build),
     }
     return compare_trajectories(
-        scenario, params, trajectories, physics_settings=trajectories["physics"].settings
+        scenario,
+        params,
+        trajectories,
+        physics_settings=trajectories["physics"].settings,
+        build=build.to_dict()
+        | {
+            "tractor_total_mass": build.tractor_total_mass,
+            "trailer_total_mass": build.trailer_total_mass,
+        },
     )

@@ -44,11 +44,11 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pybullet as pb
 
 from kinematic.driver import Steering
 from kinematic.params import Scenario, VehicleParams, check_range
 from kinematic.trajectory import CHANNELS, STATUS_OK, Trajectory
+from physics._quiet import import_pybullet
 from physics.urdf_gen import (
     DEFAULT_URDF_NAME,
     JOINT_NAMES,
@@ -57,6 +57,8 @@ from physics.urdf_gen import (
     VehicleBuild,
     generate_urdf,
 )
+
+pb = import_pybullet()
 
 __all__ = [
     "DIAGNOSTIC_CHANNELS",

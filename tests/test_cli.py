@@ -160,3 +160,54 @@ def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys, tmp_path, m
     assert needle in lines[0]
     assert "Traceback" not in err
     assert not list(tmp_path.iterdir())  # nothing written on bad input
+
+
+def test_simulate_physics_csv_adds_the_diagnostics(tmp_path, capsys):
+    out = tmp_path / "p.csv"
+    code, _, err = run(
+        [
+            "simulate",
+            "--model",
+            "physics",
+            "--speed",
+            "2",
+            "--distance",
+            "5",
+            "--friction",
+            "1.2",
+            "--steer-rate",
+            "90",
+            "--time-step",
+            "0.002",
+            "--physics-start",
+            "straight",
+            "--trailer-mass",
+            "400",
+            "--out",
+            str(out),
+        ],
+        capsys,
+    )
+    assert code == 0, err
+    assert err == ""  # nothing on stderr for a good run (PyBullet's banner is silenced)
+    traj = Trajectory.read_csv(out)
+    for name in (
+        "alpha_actual",
+        "slip_front",
+        "slip_rear",
+        "slip_trailer",
+        "ay_B",
+        "load_rear_left",
+    ):
+        assert name in traj.extra and np.all(np.isfinite(traj.extra[name]))
+    st = traj.settings
+    assert st["friction"] == 1.2
+    assert st["time_step"] == 0.002
+    assert st["steer_rate"] == pytest.approx(math.radians(90), rel=1e-12)  # deg/s on the CLI
+    assert st["start"] == "straight"
+    # 5 m at 2 m/s in 2 ms steps: about 1250 samples, one per physics step.
+    assert 1200 < len(traj) < 1300
+    # The trailer mass reached the rigid body: the trailer wheels carry less than by default
+    # (2 x 15 kg wheels + 400 kg body instead of 570 kg).
+    loads = traj.extra["load_trailer_left"] + traj.extra["load_trailer_right"]
+    assert float(np.median(loads)) < 0.9 * (570 + 30) * 9.81
