@@ -30,7 +30,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-import pybullet as pb
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
@@ -39,7 +38,7 @@ from compare.provenance import versions
 from compare.sweep import DEFAULT_SPEEDS, run_sweep
 from kinematic import HODFDriver, LinearModel, Scenario, VehicleParams, default_gains
 from kinematic.linear import _recurrence, simulate_linear
-from physics.sim import PhysicsSettings, PhysicsSimulation, simulate_physics
+from physics.sim import PhysicsSettings, PhysicsSimulation, pb, simulate_physics
 from physics.urdf_gen import WHEELS
 
 PARAMS = VehicleParams()
@@ -218,6 +217,7 @@ def bench_rerun(repeats: int) -> dict:
                 comp.trajectories,
                 recording_id=f"bench{i}",
                 summary_markdown=comp.table(),
+                deviations=comp.deviation_profiles(),  # as `trailer-xval compare` does
             )
             t2 = time.perf_counter()
             logs.append(t2 - t1)
@@ -236,21 +236,25 @@ def bench_rerun(repeats: int) -> dict:
 
 # -- 5. growth -----------------------------------------------------------------------------
 def bench_growth(repeats: int, distances=(15.0, 45.0, 135.0)) -> dict:
-    rows = {}
-    for dist in distances:
-        sc = Scenario(distance=dist)
-        rows[f"distance_{dist:g}m_s"], _ = median_time(
-            lambda sc=sc: simulate_physics(sc, PARAMS, driver_for(sc)), repeats
-        )
-    per_m = [rows[f"distance_{d:g}m_s"] / d for d in distances]
-    sc = Scenario()
-    for name, dt in (("dt_1_240_s", 1 / 240), ("dt_1_1000_s", 1 / 1000)):
-        settings = PhysicsSettings(time_step=dt)
-        rows[name], _ = median_time(
-            lambda s=settings: simulate_physics(sc, PARAMS, driver_for(sc), s), repeats
-        )
-    rows["seconds_per_metre"] = per_m
-    rows["linearity_135_over_15_per_metre"] = per_m[-1] / per_m[0]
+    """Physics wall time against run distance and time step (repeats interleaved)."""
+    cases = {f"distance_{d:g}m_s": (Scenario(distance=d), PhysicsSettings()) for d in distances}
+    cases["dt_1_240_s"] = (Scenario(), PhysicsSettings(time_step=1 / 240))
+    cases["dt_1_1000_s"] = (Scenario(), PhysicsSettings(time_step=1 / 1000))
+    times: dict[str, list[float]] = {k: [] for k in cases}
+    for _ in range(repeats):
+        for name, (sc, st) in cases.items():
+            t0 = time.perf_counter()
+            simulate_physics(sc, PARAMS, driver_for(sc), st)
+            times[name].append(time.perf_counter() - t0)
+    rows: dict = {k: statistics.median(v) for k, v in times.items()}
+    # Linear growth: least-squares line through the medians, and its worst residual.
+    y = np.array([rows[f"distance_{d:g}m_s"] for d in distances])
+    slope, intercept = np.polyfit(np.array(distances), y, 1)
+    rows["fit_seconds_per_metre"] = float(slope)
+    rows["fit_intercept_s"] = float(intercept)
+    rows["fit_worst_residual_fraction"] = float(
+        np.max(np.abs(y - (slope * np.array(distances) + intercept)) / y)
+    )
     rows["dt_cost_ratio_1000_over_240"] = rows["dt_1_1000_s"] / rows["dt_1_240_s"]
     return rows
 
@@ -314,7 +318,12 @@ def main(argv=None) -> int:
             " / ".join(f"{g[f'distance_{d:g}m_s']:.2f}" for d in (15, 45, 135)) + " s",
             "linear",
         ),
-        ("  s per metre, 135 m over 15 m", f"{g['linearity_135_over_15_per_metre']:.2f}", "~1"),
+        (
+            "  linear fit: s per metre, intercept",
+            f"{g['fit_seconds_per_metre'] * 1e3:.1f} ms/m, {g['fit_intercept_s']:.2f} s "
+            f"(worst residual {g['fit_worst_residual_fraction'] * 100:.1f} %)",
+            "linear",
+        ),
         (
             "physics dt 1/240 vs 1/1000 s",
             f"{g['dt_1_240_s']:.2f} / {g['dt_1_1000_s']:.2f} s "

@@ -1,0 +1,193 @@
+"""Why the limit speed is where it is: counter-runs that change one thing at a time.
+
+Run::
+
+    .venv/bin/python -m compare.evidence --speed 7 --markdown docs/evidence.md \\
+        --json docs/evidence.json
+
+For each variation (the default set-up; the ramp start instead of Eq. 6; friction 3.0;
+the straight physics start; a ten times stiffer contact; a finer time step; a heavier
+trailer; a lighter tractor) it runs the physics model at the given speed against the exact
+kinematic model and reports the max cross-track deviation of A, B, D, where it occurs,
+the peak slip angles and the wheel loads there; and it runs the default speed sweep to
+find the limit speed under that variation. The default run's deviation is also broken
+down along the run, to show where it grows.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import itertools
+import math
+import sys
+from typing import Any
+
+import numpy as np
+
+from compare.comparison import compare_trajectories
+from compare.metrics import deviation_profile
+from compare.provenance import versions, write_json
+from compare.sweep import DEFAULT_SPEEDS, DEFAULT_TOLERANCE, run_sweep
+from kinematic.driver import HODFDriver, default_gains
+from kinematic.exact import simulate_exact
+from kinematic.params import Scenario, VehicleParams
+
+__all__ = ["VARIATIONS", "main", "run_evidence"]
+
+#: name -> (scenario changes, physics settings changes, build changes)
+VARIATIONS: dict[str, tuple[dict, dict, dict]] = {
+    "default": ({}, {}, {}),
+    "ramp start (not Eq. 6)": ({"start": "ramp"}, {}, {}),
+    "friction 3.0": ({}, {"friction": 3.0}, {}),
+    "straight physics start": ({}, {"start": "straight"}, {}),
+    "contact stiffness 1e7": ({}, {"contact_stiffness": 1e7}, {}),
+    "time step 1/960 s": ({}, {"time_step": 1 / 960}, {}),
+    "trailer body 1000 kg": ({}, {}, {"trailer_mass": 1000.0}),
+    "tractor chassis 700 kg": ({}, {}, {"tractor_mass": 700.0}),
+}
+WINDOWS = (0.0, 1.0, 2.0, 5.0, 10.0, 20.0, 45.0)  # m of s
+
+
+def _setup(changes, speed):
+    from physics.sim import PhysicsSettings
+    from physics.urdf_gen import VehicleBuild
+
+    sc_kw, st_kw, b_kw = changes
+    scenario = Scenario(speed=speed, **sc_kw)
+    params = VehicleParams()
+    driver = HODFDriver.for_scenario(scenario, default_gains(params))
+    return scenario, params, driver, PhysicsSettings(**st_kw), VehicleBuild(**b_kw)
+
+
+def _at(traj, s_value: float, names) -> dict[str, float]:
+    i = int(np.argmin(np.abs(traj["s"] - s_value)))
+    return {n: float(traj[n][i]) for n in names}
+
+
+def run_case(name: str, speed: float, jobs: int | None) -> dict[str, Any]:
+    from physics.sim import simulate_physics
+    from physics.urdf_gen import WHEELS
+
+    scenario, params, driver, settings, build = _setup(VARIATIONS[name], speed)
+    exact = simulate_exact(scenario, params, driver)
+    phys = simulate_physics(scenario, params, driver, settings, build)
+    comp = compare_trajectories(scenario, params, {"exact": exact, "physics": phys})
+    pm = comp.pairs["exact/physics"]
+    worst = max(pm.cross_track.values(), key=lambda ct: ct.max)
+    deg = 180 / math.pi
+    at = _at(
+        phys,
+        worst.s_at_max,
+        ["slip_front", "slip_rear", "slip_trailer", "ay_B", *(f"load_{w}" for w in WHEELS)],
+    )
+    sweep = run_sweep(
+        DEFAULT_SPEEDS,
+        dataclasses.replace(scenario, speed=DEFAULT_SPEEDS[0]),
+        params,
+        driver,
+        settings,
+        build,
+        tolerance=DEFAULT_TOLERANCE,
+        jobs=jobs,
+        progress=False,
+    )
+    return {
+        "name": name,
+        "changes": dict(zip(("scenario", "physics", "build"), VARIATIONS[name], strict=True)),
+        "speed": speed,
+        "status": phys.status,
+        "message": phys.message,
+        "max": {p: ct.max for p, ct in pm.cross_track.items()},
+        "s_at_max": {p: ct.s_at_max for p, ct in pm.cross_track.items()},
+        "worst_point": worst.point,
+        "peak_slip_deg": {
+            k: float(np.max(np.abs(phys.extra[f"slip_{k}"]))) * deg
+            for k in ("front", "rear", "trailer")
+        },
+        "at_max": {k: (v * deg if k.startswith("slip") else v) for k, v in at.items()},
+        "masses_kg": {"tractor": build.tractor_total_mass, "trailer": build.trailer_total_mass},
+        "limit": sweep.limit.to_dict(),
+        "profile_B": _windows(phys, exact),
+    }
+
+
+def _windows(phys, exact) -> list[dict[str, float]]:
+    s, d = deviation_profile(phys, exact, "B")
+    out = []
+    for lo, hi in itertools.pairwise(WINDOWS):
+        sel = (np.abs(s) >= lo) & (np.abs(s) < hi)
+        out.append({"from": lo, "to": hi, "max": float(d[sel].max()) if sel.any() else None})
+    return out
+
+
+def run_evidence(speed: float, jobs: int | None = None, names=None) -> dict[str, Any]:
+    cases = [run_case(n, speed, jobs) for n in (names or VARIATIONS)]
+    return {"speed": speed, "tolerance": DEFAULT_TOLERANCE, "cases": cases, "versions": versions()}
+
+
+def markdown(res: dict[str, Any]) -> str:
+    v = res["speed"]
+    lines = [
+        f"Counter-runs at V = {v:g} m/s (default lane change, 45 m; exact no-slip model as "
+        "the reference; cross-track deviation in m), and the limit speed of the default "
+        f"sweep at {res['tolerance']:g} m under each variation.",
+        "",
+        "| variation | A | B | D | at s (m) | peak slip F/R/T (deg) | slip F/R/T at the max "
+        "(deg) | rear loads L/R at the max (kN) | status | limit speed |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for c in res["cases"]:
+        pk, at = c["peak_slip_deg"], c["at_max"]
+        lim = c["limit"]
+        lim_txt = (
+            f"{lim['speed']:.2f} m/s"
+            if lim["reached"] and lim["speed"] is not None
+            else lim["line"].removeprefix("limit speed: ")
+        )
+        lines.append(
+            f"| {c['name']} | {c['max']['A']:.4f} | {c['max']['B']:.4f} | {c['max']['D']:.4f} "
+            f"| {c['s_at_max'][c['worst_point']]:.1f} "
+            f"| {pk['front']:.2f}/{pk['rear']:.2f}/{pk['trailer']:.2f} "
+            f"| {at['slip_front']:.2f}/{at['slip_rear']:.2f}/{at['slip_trailer']:.2f} "
+            f"| {at['load_rear_left'] / 1e3:.2f}/{at['load_rear_right'] / 1e3:.2f} "
+            f"| {c['status']} | {lim_txt} |"
+        )
+    default = res["cases"][0]
+    lines += [
+        "",
+        f"Where the default run's deviation of B grows (V = {v:g} m/s), max per stretch of s:",
+        "",
+        "| s from (m) | to (m) | max cross-track of B (m) |",
+        "|---|---|---|",
+    ]
+    for w in default["profile_B"]:
+        mx = "-" if w["max"] is None else f"{w['max']:.4f}"
+        lines.append(f"| {w['from']:g} | {w['to']:g} | {mx} |")
+    return "\n".join(lines) + "\n"
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(
+        prog="python -m compare.evidence",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    ap.add_argument("--speed", type=float, default=7.0, help="the failing speed, m/s")
+    ap.add_argument("--jobs", type=int, default=None)
+    ap.add_argument("--json", default=None)
+    ap.add_argument("--markdown", default=None)
+    args = ap.parse_args(argv)
+    res = run_evidence(args.speed, args.jobs)
+    text = markdown(res)
+    print(text)
+    if args.json:
+        write_json(args.json, res)
+    if args.markdown:
+        with open(args.markdown, "w") as f:
+            f.write(text)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
