@@ -32,7 +32,15 @@ from kinematic.linear import simulate_linear
 from kinematic.params import Scenario, VehicleParams
 from kinematic.trajectory import Trajectory
 
-__all__ = ["PAIRS", "POINTS", "Comparison", "PairMetrics", "compare_models", "compare_trajectories"]
+__all__ = [
+    "PAIRS",
+    "POINTS",
+    "Comparison",
+    "PairMetrics",
+    "compare_models",
+    "compare_trajectories",
+    "default_setup",
+]
 
 PAIRS = (("linear", "exact"), ("exact", "physics"), ("linear", "physics"))
 POINTS = ("A", "B", "D")
@@ -220,3 +228,26 @@ def compare_models(
             "trailer_total_mass": build.trailer_total_mass,
         },
     )
+
+
+def default_setup(
+    speed: float,
+    scenario: dict | None = None,
+    settings: dict | None = None,
+    build: dict | None = None,
+):
+    """The default lane change at ``speed`` with the default driver, engine and masses.
+
+    ``scenario``, ``settings`` and ``build`` are field changes to the defaults (of
+    :class:`Scenario`, :class:`physics.sim.PhysicsSettings` and
+    :class:`physics.urdf_gen.VehicleBuild`). Returns (scenario, params, driver, settings,
+    build).
+    """
+    from kinematic.driver import HODFDriver, default_gains
+    from physics.sim import PhysicsSettings
+    from physics.urdf_gen import VehicleBuild
+
+    sc = Scenario(speed=speed, **(scenario or {}))
+    params = VehicleParams()
+    driver = HODFDriver.for_scenario(sc, default_gains(params))
+    return sc, params, driver, PhysicsSettings(**(settings or {})), VehicleBuild(**(build or {}))

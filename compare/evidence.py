@@ -25,13 +25,11 @@ from typing import Any
 
 import numpy as np
 
-from compare.comparison import compare_trajectories
+from compare.comparison import compare_trajectories, default_setup
 from compare.metrics import deviation_profile
 from compare.provenance import versions, write_json
 from compare.sweep import DEFAULT_SPEEDS, DEFAULT_TOLERANCE, run_sweep
-from kinematic.driver import HODFDriver, default_gains
 from kinematic.exact import simulate_exact
-from kinematic.params import Scenario, VehicleParams
 
 __all__ = ["VARIATIONS", "main", "run_evidence"]
 
@@ -50,14 +48,7 @@ WINDOWS = (0.0, 1.0, 2.0, 5.0, 10.0, 20.0, 45.0)  # m of s
 
 
 def _setup(changes, speed):
-    from physics.sim import PhysicsSettings
-    from physics.urdf_gen import VehicleBuild
-
-    sc_kw, st_kw, b_kw = changes
-    scenario = Scenario(speed=speed, **sc_kw)
-    params = VehicleParams()
-    driver = HODFDriver.for_scenario(scenario, default_gains(params))
-    return scenario, params, driver, PhysicsSettings(**st_kw), VehicleBuild(**b_kw)
+    return default_setup(speed, *changes)
 
 
 def _at(traj, s_value: float, names) -> dict[str, float]:
@@ -76,9 +67,13 @@ def run_case(name: str, speed: float, jobs: int | None) -> dict[str, Any]:
     pm = comp.pairs["exact/physics"]
     worst = max(pm.cross_track.values(), key=lambda ct: ct.max)
     deg = 180 / math.pi
+    # Where the worst axle slides most: its s, the lateral acceleration and the loads there.
+    slips = {k: np.abs(phys[f"slip_{k}"]) for k in ("front", "rear", "trailer")}
+    axle = max(slips, key=lambda k: slips[k].max())
+    s_peak = float(phys["s"][int(np.argmax(slips[axle]))])
     at = _at(
         phys,
-        worst.s_at_max,
+        s_peak,
         ["slip_front", "slip_rear", "slip_trailer", "ay_B", *(f"load_{w}" for w in WHEELS)],
     )
     sweep = run_sweep(
@@ -105,19 +100,37 @@ def run_case(name: str, speed: float, jobs: int | None) -> dict[str, Any]:
             k: float(np.max(np.abs(phys.extra[f"slip_{k}"]))) * deg
             for k in ("front", "rear", "trailer")
         },
-        "at_max": {k: (v * deg if k.startswith("slip") else v) for k, v in at.items()},
+        "peak_slip_axle": axle,
+        "s_at_peak_slip": s_peak,
+        "at_peak_slip": {k: (v * deg if k.startswith("slip") else v) for k, v in at.items()},
         "masses_kg": {"tractor": build.tractor_total_mass, "trailer": build.trailer_total_mass},
         "limit": sweep.limit.to_dict(),
         "profile_B": _windows(phys, exact),
     }
 
 
-def _windows(phys, exact) -> list[dict[str, float]]:
+def _windows(phys, exact) -> list[dict[str, float | None]]:
+    """Per stretch of s: max deviation of B, peak slip per axle, peak |a_y|, rear loads."""
     s, d = deviation_profile(phys, exact, "B")
+    sp = np.abs(phys["s"])
+    deg = 180 / math.pi
     out = []
     for lo, hi in itertools.pairwise(WINDOWS):
         sel = (np.abs(s) >= lo) & (np.abs(s) < hi)
-        out.append({"from": lo, "to": hi, "max": float(d[sel].max()) if sel.any() else None})
+        ps = (sp >= lo) & (sp < hi)
+        row: dict[str, float | None] = {
+            "from": lo,
+            "to": hi,
+            "max": float(d[sel].max()) if sel.any() else None,
+        }
+        for k in ("front", "rear", "trailer"):
+            row[f"slip_{k}_deg"] = (
+                float(np.abs(phys[f"slip_{k}"][ps]).max()) * deg if ps.any() else None
+            )
+        row["ay"] = float(np.abs(phys["ay_B"][ps]).max()) if ps.any() else None
+        for w in ("rear_left", "rear_right"):
+            row[f"min_load_{w}"] = float(phys[f"load_{w}"][ps].min()) if ps.any() else None
+        out.append(row)
     return out
 
 
@@ -130,15 +143,16 @@ def markdown(res: dict[str, Any]) -> str:
     v = res["speed"]
     lines = [
         f"Counter-runs at V = {v:g} m/s (default lane change, 45 m; exact no-slip model as "
-        "the reference; cross-track deviation in m), and the limit speed of the default "
+        "the reference; max cross-track deviation in m), and the limit speed of the default "
         f"sweep at {res['tolerance']:g} m under each variation.",
         "",
-        "| variation | A | B | D | at s (m) | peak slip F/R/T (deg) | slip F/R/T at the max "
-        "(deg) | rear loads L/R at the max (kN) | status | limit speed |",
-        "|---|---|---|---|---|---|---|---|---|---|",
+        "| variation | A | B | D | at s (m) | peak slip F/R/T (deg) | axle, s of its peak slip "
+        "(m) | a_y there (m/s^2) | that axle's wheel loads L/R there (kN) | status "
+        "| limit speed |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c in res["cases"]:
-        pk, at = c["peak_slip_deg"], c["at_max"]
+        pk, at, ax = c["peak_slip_deg"], c["at_peak_slip"], c["peak_slip_axle"]
         lim = c["limit"]
         lim_txt = (
             f"{lim['speed']:.2f} m/s"
@@ -149,21 +163,27 @@ def markdown(res: dict[str, Any]) -> str:
             f"| {c['name']} | {c['max']['A']:.4f} | {c['max']['B']:.4f} | {c['max']['D']:.4f} "
             f"| {c['s_at_max'][c['worst_point']]:.1f} "
             f"| {pk['front']:.2f}/{pk['rear']:.2f}/{pk['trailer']:.2f} "
-            f"| {at['slip_front']:.2f}/{at['slip_rear']:.2f}/{at['slip_trailer']:.2f} "
-            f"| {at['load_rear_left'] / 1e3:.2f}/{at['load_rear_right'] / 1e3:.2f} "
+            f"| {ax}, {c['s_at_peak_slip']:.2f} | {abs(at['ay_B']):.2f} "
+            f"| {at[f'load_{ax}_left'] / 1e3:.2f}/{at[f'load_{ax}_right'] / 1e3:.2f} "
             f"| {c['status']} | {lim_txt} |"
         )
     default = res["cases"][0]
     lines += [
         "",
-        f"Where the default run's deviation of B grows (V = {v:g} m/s), max per stretch of s:",
+        f"Where the default run's deviation grows (V = {v:g} m/s), per stretch of s: max "
+        "cross-track deviation of B, peak slip angles, peak lateral acceleration of B and the "
+        "smallest load on each rear wheel:",
         "",
-        "| s from (m) | to (m) | max cross-track of B (m) |",
-        "|---|---|---|",
+        "| s (m) | max dev. B (m) | slip F/R/T (deg) | a_y (m/s^2) | min rear load L/R (kN) |",
+        "|---|---|---|---|---|",
     ]
     for w in default["profile_B"]:
         mx = "-" if w["max"] is None else f"{w['max']:.4f}"
-        lines.append(f"| {w['from']:g} | {w['to']:g} | {mx} |")
+        lines.append(
+            f"| {w['from']:g}-{w['to']:g} | {mx} | {w['slip_front_deg']:.2f}/"
+            f"{w['slip_rear_deg']:.2f}/{w['slip_trailer_deg']:.2f} | {w['ay']:.2f} "
+            f"| {w['min_load_rear_left'] / 1e3:.2f}/{w['min_load_rear_right'] / 1e3:.2f} |"
+        )
     return "\n".join(lines) + "\n"
 
 

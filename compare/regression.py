@@ -18,11 +18,9 @@ import math
 import sys
 from typing import Any
 
-from compare.comparison import PAIRS, POINTS, compare_models
+from compare.comparison import PAIRS, POINTS, compare_models, default_setup
 from compare.provenance import versions, write_json
 from compare.sweep import DEFAULT_SPEEDS, DEFAULT_TOLERANCE, run_sweep
-from kinematic.driver import HODFDriver, default_gains
-from kinematic.params import Scenario, VehicleParams
 
 __all__ = ["GOLDEN_SPEEDS", "REGEN_COMMAND", "golden_case", "golden_document", "golden_limit"]
 
@@ -31,13 +29,7 @@ REGEN_COMMAND = ".venv/bin/python -m compare.regression --write tests/golden/reg
 
 
 def _setup(speed: float):
-    from physics.sim import PhysicsSettings
-    from physics.urdf_gen import VehicleBuild
-
-    params = VehicleParams()
-    scenario = Scenario(speed=speed)
-    driver = HODFDriver.for_scenario(scenario, default_gains(params))
-    return scenario, params, driver, PhysicsSettings(), VehicleBuild()
+    return default_setup(speed)
 
 
 def golden_case(speed: float) -> dict[str, Any]:
