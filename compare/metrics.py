@@ -37,7 +37,7 @@ __all__ = [
 ]
 
 _END_TOL = 1e-9  # slack on the segment parameter at the ends of the reference path
-_K_NEAREST = 8
+_K_NEAREST = 4  # nearest vertices; the foot lies on a segment next to one of them
 
 
 @dataclass(frozen=True)
