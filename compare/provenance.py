@@ -1,37 +1,17 @@
-"""What produced a result: versions of the project and of the numerical stack."""
+"""Provenance of what the tool writes: versions, and strict, atomic JSON files."""
 
 from __future__ import annotations
 
 import json
 import os
-import platform
 import tempfile
-from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any
 
+from kinematic.provenance import versions
 from kinematic.trajectory import _jsonable
 
 __all__ = ["versions", "write_json"]
-
-
-def _version(dist: str) -> str | None:
-    try:
-        return version(dist)
-    except PackageNotFoundError:
-        return None
-
-
-def versions() -> dict[str, str | None]:
-    """Versions of the project, PyBullet, numpy, scipy, rerun-sdk and Python."""
-    return {
-        "tractor-trailer-xval": _version("tractor-trailer-xval"),
-        "pybullet": _version("pybullet"),
-        "numpy": _version("numpy"),
-        "scipy": _version("scipy"),
-        "rerun-sdk": _version("rerun-sdk"),
-        "python": platform.python_version(),
-    }
 
 
 def write_json(path: str | Path, obj: Any) -> Path:

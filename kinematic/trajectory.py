@@ -12,6 +12,7 @@ from typing import Any
 import numpy as np
 
 from kinematic.params import VehicleParams
+from kinematic.provenance import versions
 
 __all__ = ["CHANNELS", "STATUS_OK", "Trajectory", "points_from_pose"]
 
@@ -133,6 +134,7 @@ class Trajectory:
             "flags": self.flags,
             "settings": self.settings,
             "columns": list(CHANNELS) + list(self.extra),
+            "versions": versions(),
         }
 
     # -- persistence -------------------------------------------------------------------

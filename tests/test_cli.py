@@ -80,6 +80,11 @@ def test_simulate_writes_csv_and_json_that_read_back(model, tmp_path, capsys):
     assert code == 0
     traj = Trajectory.read_csv(out)
     assert traj.model == model
+    meta = json.loads(out.with_suffix(".json").read_text())
+    for key in ("params", "scenario", "steering", "settings"):
+        assert key in meta
+    for dist in ("tractor-trailer-xval", "pybullet", "numpy", "scipy"):
+        assert meta["versions"][dist]  # every JSON the tool writes names what produced it
     assert traj["s"][-1] == pytest.approx(20.0, abs=1e-12)
     assert traj.scenario["distance"] == 20.0
     # Eq. (6): alpha(0) = K2 (y_B(0) - H) = -0.033 * -6 = 0.198 rad.

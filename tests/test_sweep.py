@@ -42,8 +42,8 @@ def test_limit_line_formats():
 def sweep_run(tmp_path_factory):
     """A short sweep whose tolerance falls between the deviations at 1 and 3 m/s.
 
-    Over 20 m the measured max deviations are about 5 mm at 1 m/s and 19 mm at 3 m/s, so a
-    tolerance of 12 mm must put the limit between them.
+    Over 20 m the measured max deviations are 3.3 mm at 1 m/s and 12.8 mm at 3 m/s, so a
+    tolerance of 7 mm (about their geometric mean) must put the limit between them.
     """
     d = tmp_path_factory.mktemp("sweep")
     argv = [
@@ -52,7 +52,7 @@ def sweep_run(tmp_path_factory):
         "1",
         "3",
         "--tolerance",
-        "0.012",
+        "0.007",
         "--distance",
         "20",
         "--jobs",
@@ -64,6 +64,8 @@ def sweep_run(tmp_path_factory):
         str(d / "s.csv"),
         "--rrd",
         "",
+        "--plot",
+        str(d / "s.png"),
     ]
     code = main(argv)
     return code, d
@@ -74,8 +76,8 @@ def test_sweep_brackets_the_limit_between_the_two_speeds(sweep_run, capsys):
     assert code == 0
     res = json.loads((d / "s.json").read_text())
     grid = {r["speed"]: r for r in res["grid"]}
-    # The premise of the test, measured: 1 m/s passes and 3 m/s fails at 12 mm.
-    assert grid[1.0]["worst_max"] < 0.012 < grid[3.0]["worst_max"]
+    # The premise of the test, measured: 1 m/s passes and 3 m/s fails at 7 mm.
+    assert grid[1.0]["worst_max"] < 0.007 < grid[3.0]["worst_max"]
     lim = res["limit"]
     assert lim["reached"]
     assert 1.0 <= lim["lo"] < lim["speed"] < lim["hi"] <= 3.0
@@ -84,10 +86,19 @@ def test_sweep_brackets_the_limit_between_the_two_speeds(sweep_run, capsys):
     # Every bracketing run is in the JSON with its deviation, and the bracket ends are there.
     brackets = {r["speed"]: r for r in res["bracketing_runs"]}
     assert lim["lo"] in brackets and lim["hi"] in brackets
-    assert brackets[lim["lo"]]["worst_max"] <= 0.012 < brackets[lim["hi"]]["worst_max"]
+    assert brackets[lim["lo"]]["worst_max"] <= 0.007 < brackets[lim["hi"]]["worst_max"]
     assert len(res["bisection"]) >= 4
     assert res["versions"]["pybullet"]
     assert res["physics_settings"]["friction"] == 0.9
+
+
+def test_sweep_plot_is_a_png_of_the_run(sweep_run):
+    _, d = sweep_run
+    png = (d / "s.png").read_bytes()
+    assert png[:8] == b"\x89PNG\r\n\x1a\n"
+    # 8 x 4.5 in at 120 dpi (compare/plot.py): 960 x 540 pixels in the IHDR chunk.
+    assert int.from_bytes(png[16:20], "big") == 960
+    assert int.from_bytes(png[20:24], "big") == 540
 
 
 def test_sweep_csv_has_one_row_per_run(sweep_run):
