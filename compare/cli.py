@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import re
 import sys
 import warnings
@@ -20,6 +21,7 @@ __all__ = ["main"]
 PROG = "trailer-xval"
 _REAL = r"(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
 _NEGATIVE_NUMBER = rf"^-{_REAL}(j|[-+]{_REAL}j)?$"
+MAX_JOBS = 64  # compare.sweep.MAX_JOBS, without importing the sweep for --help
 PHYSICS_OPTIONS = (
     "time_step",
     "friction",
@@ -92,6 +94,29 @@ def positive_int(text: str) -> int:
     return n
 
 
+def degrees_in(lo: float, hi: float, *, open_ends: bool = True):
+    """An angle option in degrees, checked in degrees (the message speaks the user's unit)."""
+
+    def parse(text: str) -> float:
+        x = _number(text)
+        ok = lo < x < hi if open_ends else lo <= x <= hi
+        if not ok:
+            br = ("(", ")") if open_ends else ("[", "]")
+            raise argparse.ArgumentTypeError(
+                f"{text!r} deg is not allowed: must be in {br[0]}{lo:g}, {hi:g}{br[1]} deg"
+            )
+        return x
+
+    return parse
+
+
+def jobs_count(text: str) -> int:
+    n = positive_int(text)
+    if n > MAX_JOBS:
+        raise argparse.ArgumentTypeError(f"{text!r} is not allowed: must be in [1, {MAX_JOBS}]")
+    return n
+
+
 def complex_pole(text: str) -> complex:
     try:
         z = complex(text.replace(" ", ""))
@@ -152,13 +177,22 @@ def _add_scenario(p: argparse.ArgumentParser, speed_option: bool = True) -> None
         help="eq6: steering preset to the first command; ramp: output ramped 0..1",
     )
     g.add_argument("--ramp-distance", type=positive_float, default=10.0, help="ramp length, m")
-    g.add_argument("--theta0", type=_number, default=0.0, help="initial heading, deg")
-    g.add_argument("--beta0", type=_number, default=0.0, help="initial trailer angle, deg")
+    g.add_argument(
+        "--theta0",
+        type=degrees_in(-180, 180, open_ends=False),
+        default=0.0,
+        help="initial heading, deg",
+    )
+    g.add_argument(
+        "--beta0", type=degrees_in(-90, 90), default=0.0, help="initial trailer angle, deg"
+    )
     g.add_argument("--guide", choices=("A", "B", "D"), default="B", help="guide point P")
-    g.add_argument("--steer-limit", type=positive_float, default=35.0, help="steering limit, deg")
+    g.add_argument(
+        "--steer-limit", type=degrees_in(0, 90), default=35.0, help="steering limit, deg"
+    )
     g.add_argument(
         "--open-loop-steer",
-        type=_number,
+        type=degrees_in(-90, 90),
         default=None,
         metavar="DEG",
         help="hold the steering at this angle, deg, instead of the driver",
@@ -171,7 +205,7 @@ def _add_physics(p: argparse.ArgumentParser) -> None:
     g.add_argument("--friction", type=positive_float, default=None, help="wheel friction (0.9)")
     g.add_argument(
         "--steer-rate",
-        type=positive_float,
+        type=degrees_in(0, math.degrees(100.0), open_ends=False),
         default=None,
         help="steering-rate limit, deg/s (default 57.3 = 1 rad/s)",
     )
@@ -331,7 +365,7 @@ def cmd_simulate(a) -> int:
         from kinematic.driver import HODFDriver
 
         res = analyze(params, HODFDriver(gains, guide=a.guide), scenario.speed)
-        if not res["stable"] and a.guide == "B":
+        if not res["stable"]:
             print(
                 f"{PROG}: warning: the closed loop is unstable at V = {scenario.speed} m/s "
                 "(see `trailer-xval analyze`); simulating anyway",
@@ -602,7 +636,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="max cross-track deviation allowed, m",
     )
     sw.add_argument(
-        "--jobs", type=positive_int, default=None, help="worker processes (default: the CPU count)"
+        "--jobs",
+        type=jobs_count,
+        default=None,
+        help=f"worker processes, 1 to {MAX_JOBS} (default: the CPU count)",
     )
     sw.add_argument(
         "--rrd",
@@ -645,6 +682,14 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except (UserError, ValueError) as exc:
         print(f"{PROG} {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # a path the user gave cannot be written or read
+        if isinstance(exc, BrokenPipeError):  # e.g. `trailer-xval compare | head`
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+            return 1
+        where = f": {exc.filename}" if exc.filename else ""
+        print(f"{PROG} {args.command}: error: {exc.strerror or exc}{where}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(f"{PROG}: interrupted", file=sys.stderr)

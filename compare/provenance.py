@@ -24,9 +24,11 @@ def write_json(path: str | Path, obj: Any) -> Path:
         print(text, end="")
         return Path("-")
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name, suffix=".tmp")
     with os.fdopen(fd, "w") as f:
         f.write(text)
+    umask = os.umask(0)
+    os.umask(umask)
+    os.chmod(tmp, 0o666 & ~umask)  # as open() would have made it, not mkstemp's 0o600
     os.replace(tmp, path)
     return path

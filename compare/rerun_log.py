@@ -37,13 +37,14 @@ static paths carry every sample; every other temporal column is decimated to at 
 ``MAX_ROWS`` rows by :func:`logged_rows` (a 50k-sample physics run otherwise makes a 40 MB
 file that the software-rendered viewer takes long to draw).
 
-The boxes show each model's state (B, theta, beta) as two rigid bodies: the tractor at B
-with heading theta, the trailer hinged at the tractor's hitch C = B - h e(theta) with
-heading theta + beta, so the two logged hitch points coincide at every sample. The paths
-are the model's own point channels: for the linear model, whose outputs are small-angle
-(``x_C = s - h``, ``y_C = y_B - h theta``), the trailer box's D can lie a few cm off its D
-path where the angles are large (that is the small-angle error, not a logging error); for
-the rigid body, the hitch joint's own compliance does not show in the boxes.
+The boxes show each model as two bodies: the tractor at B with heading theta, the trailer
+at the model's own hitch point C with heading theta + beta. For the exact model and the
+rigid body the two logged hitch points (the tractor's at B - h e(theta), the trailer's at
+C) therefore coincide only if the model's C is where its tractor says (the tests check
+this within 1 cm). The linear model's point outputs are small-angle (``x_C = s - h``,
+``y_C = y_B - h theta``), so its trailer is hinged at its tractor box's hitch instead, and
+its trailer box's D can lie a few cm off its own D path where the angles are large (the
+small-angle error, not a logging error).
 """
 
 from __future__ import annotations
@@ -234,14 +235,19 @@ def _log_model(rec: rr.RecordingStream, name: str, traj: Trajectory, rgb) -> Non
             quaternion=_yaw_quaternions(theta),
         ),
     )
+    if traj.model == "linear":
+        # The linear model's point outputs are linearised (x_C = s - h, y_C = y_B - h theta),
+        # so its trailer is drawn hinged at the hitch of its tractor box, C = B - h e(theta).
+        x_C, y_C = x_B - p.h * np.cos(theta), y_B - p.h * np.sin(theta)
+    else:
+        # The model's own C: for the rigid body it is the trailer link's origin, so the
+        # logged hitch points coincide only as far as the simulated hitch holds together.
+        x_C, y_C = traj["x_C"][rows], traj["y_C"][rows]
     rec.send_columns(
         f"{base}/trailer",
         indexes=idx,
         columns=rr.Transform3D.columns(
-            # The tractor's own hitch point C = B - h e(theta), so the bodies stay hitched.
-            translation=np.column_stack(
-                [x_B - p.h * np.cos(theta), y_B - p.h * np.sin(theta), zeros]
-            ),
+            translation=np.column_stack([x_C, y_C, zeros]),
             quaternion=_yaw_quaternions(theta + beta),
         ),
     )

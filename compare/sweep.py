@@ -4,11 +4,12 @@ The exact kinematic model is speed-invariant in s (ERRATA point 4; no steering-r
 is used in it), so it is computed once per direction of travel and only its time axis is
 rescaled per speed. Each speed's physics run is compared with it by the cross-track
 deviation of A, B and D. The limit speed is where the worst of the three first exceeds the
-tolerance: found on the grid of speeds, then refined by bisection (k-section when several
-processes are free) between the last passing and the first failing grid speed until the
-bracket is at most 0.05 m/s wide. A run that ends early (jackknife, rollover, ...) counts as
-exceeding. If the deviation is not monotonic in speed, the limit is the first crossing on
-the grid, refined inside that grid interval only.
+tolerance: found on the grid of speeds, then refined by trisection (two speeds per round,
+run in parallel; the schedule does not depend on the number of processes) between the last
+passing and the first failing grid speed until the bracket is at most 0.05 m/s wide. A
+run that ends early (jackknife, rollover, ...) counts as exceeding. If the deviation is not
+monotonic in speed, the limit is the first crossing on the grid, refined inside that grid
+interval only.
 """
 
 from __future__ import annotations
@@ -44,6 +45,11 @@ __all__ = [
 DEFAULT_SPEEDS = (0.22, 0.5, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0)
 DEFAULT_TOLERANCE = 0.05  # m
 BRACKET = 0.05  # m/s, width to which the limit is refined
+#: Speeds tried per refinement round (a trisection). Fixed, so that the limit speed and its
+#: bracket do not depend on --jobs or on the machine's CPU count; the runs of one round
+#: go in parallel.
+SECTION_POINTS = 2
+MAX_JOBS = 64
 POINTS = ("A", "B", "D")
 
 
@@ -284,7 +290,9 @@ def run_sweep(
 
     settings = physics_settings or PhysicsSettings()
     build = build or VehicleBuild()
-    jobs = max(1, jobs or os.cpu_count() or 1)
+    jobs = jobs or os.cpu_count() or 1
+    if not 1 <= jobs <= MAX_JOBS:
+        raise ValueError(f"jobs = {jobs!r} is not allowed: must be in [1, {MAX_JOBS}]")
     exact = {
         d: simulate_exact(dataclasses.replace(scenario, speed=d), params, steering)
         for d in sorted({1.0 if v > 0 else -1.0 for v in speeds})
@@ -293,7 +301,8 @@ def run_sweep(
     physics: dict[float, Trajectory] = {}
     bar = _progress(len(speeds), progress)
 
-    pool = cf.ProcessPoolExecutor(max_workers=jobs) if jobs > 1 else None
+    workers = min(jobs, max(len(speeds), SECTION_POINTS))
+    pool = cf.ProcessPoolExecutor(max_workers=workers) if workers > 1 else None
 
     def run_batch(batch: Sequence[float], kind: str) -> list[SweepRow]:
         # Longest runs (slowest speeds) first, so the pool is never left with one long tail.
@@ -330,7 +339,7 @@ def run_sweep(
         run_batch(list(speeds), "grid")
         lo, hi = find_limit(rows, tolerance)
         while bisect and lo is not None and hi is not None and abs(hi.speed - lo.speed) > BRACKET:
-            k = jobs
+            k = SECTION_POINTS
             mids = [lo.speed + (hi.speed - lo.speed) * (j + 1) / (k + 1) for j in range(k)]
             bar.total += len(mids)
             bar.refresh()
@@ -342,7 +351,7 @@ def run_sweep(
                 lo = r
     finally:
         if pool:
-            pool.shutdown()
+            pool.shutdown(cancel_futures=True)  # an interrupt does not run the queue out
         bar.close()
     vmax = max(abs(v) for v in speeds)
     return SweepResult(rows, _limit_from(lo, hi, tolerance, vmax), exact, physics)

@@ -108,29 +108,39 @@ def simulate_exact(
 
     n = max(1, math.ceil(scenario.distance / scenario.sample_distance - 1e-9))
     s_grid = np.linspace(0.0, scenario.s_end, n + 1)
-    sol = solve_ivp(
-        rhs,
-        (0.0, scenario.s_end),
-        x0,
-        method="DOP853",
-        t_eval=s_grid,
-        rtol=RTOL,
-        atol=ATOL,
-        events=jackknife,
-    )
-    if sol.status < 0:
-        raise RuntimeError(f"exact model integration failed: {sol.message}")
-    s = sol.t
-    x_b, y_b, theta, beta = sol.y[0], sol.y[1], sol.y[2], sol.y[3]
     status, message = STATUS_OK, ""
-    if sol.status == 1:
-        s_j = float(sol.t_events[0][0])
+    if abs(scenario.beta0) >= jackknife_limit:  # an event needs a crossing: check the start
+        s, y = np.zeros(1), np.array(x0, dtype=float)[:, None]
         status = "jackknife"
-        message = f"|beta| reached {math.degrees(jackknife_limit):.0f} deg at s = {s_j:.3f} m"
-    if steer_rate is None:
-        alpha = np.array([command(si, xi) for si, xi in zip(s, sol.y.T, strict=True)])
+        message = (
+            f"|beta0| = {math.degrees(abs(scenario.beta0)):.1f} deg is already past the "
+            f"jackknife limit {math.degrees(jackknife_limit):.0f} deg"
+        )
     else:
-        alpha = sol.y[4]
+        sol = solve_ivp(
+            rhs,
+            (0.0, scenario.s_end),
+            x0,
+            method="DOP853",
+            t_eval=s_grid,
+            rtol=RTOL,
+            atol=ATOL,
+            events=jackknife,
+        )
+        if sol.status < 0:
+            raise RuntimeError(f"exact model integration failed: {sol.message}")
+        s, y = sol.t, sol.y
+        if sol.status == 1:  # the run ends at the event: keep that last state
+            s_j = float(sol.t_events[0][0])
+            s = np.append(s, s_j)
+            y = np.column_stack([y, sol.y_events[0][0]])
+            status = "jackknife"
+            message = f"|beta| reached {math.degrees(jackknife_limit):.0f} deg at s = {s_j:.3f} m"
+    x_b, y_b, theta, beta = y[0], y[1], y[2], y[3]
+    if steer_rate is None:
+        alpha = np.array([command(si, xi) for si, xi in zip(s, y.T, strict=True)])
+    else:
+        alpha = y[4]
     pts = points_from_pose(x_b, y_b, theta, beta, params)
     channels = {
         "t": s / v,

@@ -22,7 +22,7 @@ from scipy.integrate import solve_ivp
 from scipy.linalg import expm
 
 from kinematic.driver import HODFDriver, OpenLoopSteering, Steering
-from kinematic.params import Scenario, VehicleParams
+from kinematic.params import Scenario, VehicleParams, check_speed
 from kinematic.trajectory import STATUS_OK, Trajectory
 
 __all__ = [
@@ -410,9 +410,10 @@ def analyze(params: VehicleParams, driver: HODFDriver, speed: float) -> dict[str
 
     Returns a JSON-ready dict with ``open_loop_poles``, ``transfer_functions``,
     ``trailer_mode_stable``, ``char_poly`` (highest power first), ``roots`` (Cardan, 1/s,
-    [re, im]), ``roots_numpy``, ``roots_distance`` (1/m, roots / V), ``routh_hurwitz``,
+    [re, im]), ``roots_numpy``, ``roots_distance`` (1/m travelled, roots / |V|), ``routh_hurwitz``,
     ``stable`` and ``gains``.
     """
+    check_speed(speed)
     model = LinearModel(params, speed)
     poly = model.char_poly(driver)
     roots = cardan_roots(poly)
@@ -432,7 +433,8 @@ def analyze(params: VehicleParams, driver: HODFDriver, speed: float) -> dict[str
         "char_poly": poly.tolist(),
         "roots": [[z.real, z.imag] for z in roots],
         "roots_numpy": [[float(z.real), float(z.imag)] for z in np_roots],
-        "roots_distance": [[z.real / speed, z.imag / speed] for z in roots],
+        # Per metre travelled (|s|): in reverse a root -0.25 V is +0.25 1/m, growth.
+        "roots_distance": [[z.real / abs(speed), z.imag / abs(speed)] for z in roots],
         "routh_hurwitz": rh["conditions"],
         "stable": bool(rh["stable"]),
         "max_real_part": max(z.real for z in roots),

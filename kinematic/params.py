@@ -5,9 +5,11 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-__all__ = ["Scenario", "VehicleParams", "check_range"]
+__all__ = ["MAX_SPEED", "MIN_SPEED", "Scenario", "VehicleParams", "check_range", "check_speed"]
 
 START_MODES = ("eq6", "ramp")
+MIN_SPEED = 1e-3  # m/s, |V|: slower runs are hours of simulated time
+MAX_SPEED = 50.0  # m/s, |V|
 
 
 def check_range(
@@ -34,6 +36,16 @@ def check_range(
         right = ")" if hi_open else "]"
         raise ValueError(
             f"{field} = {value!r} is not allowed: must be in {left}{lo:g}, {hi:g}{right}"
+        )
+
+
+def check_speed(speed: float) -> None:
+    """Raise ``ValueError`` unless ``MIN_SPEED <= |speed| <= MAX_SPEED`` (either sign)."""
+    check_range("speed", speed, -MAX_SPEED, MAX_SPEED)
+    if abs(speed) < MIN_SPEED:
+        raise ValueError(
+            f"speed = {speed!r} is not allowed: must be in [{-MAX_SPEED:g}, {-MIN_SPEED:g}] "
+            f"(reverse) or [{MIN_SPEED:g}, {MAX_SPEED:g}] m/s"
         )
 
 
@@ -100,9 +112,7 @@ class Scenario:
     sample_distance: float = 0.005
 
     def __post_init__(self) -> None:
-        check_range("speed", self.speed, -50.0, 50.0)
-        if self.speed == 0.0:
-            raise ValueError("speed = 0 is not allowed: must be non-zero, in [-50, 50] m/s")
+        check_speed(self.speed)
         check_range("lane_width", self.lane_width, -100.0, 100.0)
         check_range("distance", self.distance, 0.0, 10000.0, lo_open=True)
         if self.start not in START_MODES:

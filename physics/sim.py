@@ -73,6 +73,7 @@ __all__ = [
 
 START_MODES = ("no-slip", "straight")
 GRAVITY = 9.81  # m/s^2
+MAX_STEPS = 5e6  # nominal physics steps of one run (about 4 minutes of wall time)
 GROUND_FRICTION = 1.0  # the plane's coefficient; PyBullet multiplies the two bodies' values
 BASE_LINK = "tractor"
 #: Diagnostic channels in ``Trajectory.extra`` besides ``load_<wheel>`` for each wheel.
@@ -154,12 +155,11 @@ class PhysicsSettings:
         check_range("steer_gain", self.steer_gain, 0.0, 1.0, lo_open=True)
         if self.start not in START_MODES:
             raise ValueError(f"start = {self.start!r} is not allowed: must be one of {START_MODES}")
-        for name in ("solver_iterations", "diagnostics_every"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or isinstance(value, bool) or not 1 <= value <= 1000:
-                raise ValueError(
-                    f"{name} = {value!r} is not allowed: must be an integer in [1, 1000]"
-                )
+        value = self.solver_iterations
+        if not isinstance(value, int) or isinstance(value, bool) or not 1 <= value <= 1000:
+            raise ValueError(
+                f"solver_iterations = {value!r} is not allowed: must be an integer in [1, 1000]"
+            )
         check_range("jackknife_limit", self.jackknife_limit, 0.0, math.pi, lo_open=True)
         check_range("wheel_off_ground_time", self.wheel_off_ground_time, 0.0, 1e3, lo_open=True)
         check_range("rollover_limit", self.rollover_limit, 0.0, math.pi / 2, lo_open=True)
@@ -551,9 +551,15 @@ class PhysicsSimulation:
         # batched read per kind of state and one batched motor command per step.
         max_steps = math.ceil(st.step_limit_factor * scenario.duration / dt)
         every = st.diagnostics_every
-        rows: list[tuple[float, ...]] = [()] * (max_steps + 1)
-        diag: list[tuple[float, ...]] = [()] * (max_steps // every + 2)
-        n_diag = 0
+        if scenario.duration / dt > MAX_STEPS:
+            raise ValueError(
+                f"distance / |speed| / time_step = {scenario.duration / dt:.3g} steps is not "
+                f"allowed: at most {MAX_STEPS:.0e} (shorten the distance, raise the speed or "
+                "the time step)"
+            )
+        rows: list[tuple[float, ...]] = []  # grows with the run, not with the step limit
+        diag: list[tuple[float, ...]] = []
+        add_row, add_diag = rows.append, diag.append
         get_base = pb.getBasePositionAndOrientation
         get_base_velocity = pb.getBaseVelocity
         get_link = pb.getLinkState
@@ -633,9 +639,9 @@ class PhysicsSimulation:
             alpha = command(s, theta, beta, y_a, y_b, y_d)
             tl, trr = tan(js[1][0]), tan(js[2][0])
             k = 0.5 * (tl / (l1 + half_f * tl) + trr / (l1 - half_f * trr))  # actual curvature
-            rows[i] = (
+            add_row((
                 i * dt, s, x_a, y_a, x_b, y_b, x_c, y_c, x_d, y_d, theta, beta, alpha, k,
-            )  # fmt: skip
+            ))  # fmt: skip
             # -- diagnostics, every `every` steps ------------------------------------------
             if i % every == 0:
                 contact = [no_contact] * n_wheels
@@ -647,13 +653,12 @@ class PhysicsSimulation:
                 lin, ang = get_base_velocity(body, cid)
                 r22 = 1.0 - 2.0 * (qx * qx + qy * qy)
                 r20, r21 = 2.0 * (qx * qz - qy * qw), 2.0 * (qy * qz + qx * qw)
-                diag[n_diag] = (
+                add_diag((
                     i, *lin, *ang, *pos, *c_pos, r02, r12, r22,
                     x_b - pos[0], y_b - pos[1], -(r20 * cx + r21 * cy + r22 * cz),
                     js[0][1], theta, js[1][0], js[2][0], beta,
                     *contact[0], *contact[1], *contact[2], *contact[3], *contact[4], *contact[5],
-                )  # fmt: skip
-                n_diag += 1
+                ))  # fmt: skip
                 if i > 0:
                     for n in range(n_wheels):
                         off_steps[n] = off_steps[n] + every if contact[n][3] <= 0.0 else 0
@@ -711,7 +716,7 @@ class PhysicsSimulation:
             )
             step(cid)
             i += 1
-        return self._trajectory(scenario, steering, rows[:i], diag[:n_diag], status, message)
+        return self._trajectory(scenario, steering, rows, diag, status, message)
 
     def _trajectory(
         self,

@@ -151,6 +151,21 @@ def test_simulate_unstable_gains_warn_and_still_write(tmp_path, capsys):
         (["sweep", "--jobs", "0"], "--jobs"),
         (["compare", "--distance", "-5"], "--distance"),
         (["frobnicate"], "frobnicate"),
+        # Angle options are checked, and reported, in degrees.
+        (["simulate", "--model", "exact", "--steer-limit", "90", "--out", "x.csv"], "'90' deg"),
+        (["simulate", "--model", "exact", "--theta0", "200", "--out", "x.csv"], "'200' deg"),
+        (
+            ["simulate", "--model", "exact", "--open-loop-steer", "-90", "--out", "x.csv"],
+            "(-90, 90) deg",
+        ),
+        (["simulate", "--model", "physics", "--steer-rate", "1e9", "--out", "x.csv"], "'1e9' deg"),
+        (["sweep", "--jobs", "1000"], "[1, 64]"),
+        (["analyze", "--speed", "1e308"], "speed = 1e+308"),
+        (["simulate", "--model", "exact", "--speed", "1e-6", "--out", "x.csv"], "[0.001, 50]"),
+        # 45 m at 1 mm/s is 10.8 million physics steps: refused, not a MemoryError.
+        (["simulate", "--model", "physics", "--speed", "0.001", "--out", "x.csv"], "steps"),
+        (["simulate", "--model", "exact", "--out", "missing/x.csv"], "missing/x.csv"),
+        (["analyze", "--json", "missing/a.json"], "missing/a.json"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys, tmp_path, monkeypatch):

@@ -595,7 +595,7 @@ def test_analyze_default_forward() -> None:
     np.testing.assert_allclose(
         out["char_poly"], closed_loop_char_poly(TABLE3, GAINS.K1, GAINS.K2, GAINS.K3, 0.22)
     )
-    # roots_distance = roots / V: the design's triple pole -0.25 1/m, to 1e-4 relative
+    # roots_distance = roots / |V|: the design's triple pole -0.25 1/m, to 1e-4 relative
     # (triple-root conditioning, see test_cardan_default_design_triple_root).
     for re, im in out["roots_distance"]:
         assert abs(complex(re, im) + 0.25) / 0.25 < 1e-4
@@ -617,5 +617,8 @@ def test_reverse_default_gains_unstable(speed: float) -> None:
     rr = [complex(*r) for r in rev["roots"]]
     assert _match(rr, [-z for z in fr]) / abs(0.25 * speed) < 1e-4
     assert rev["max_real_part"] > 0
+    # Per metre travelled the reverse roots are +0.25 1/m: growth (1e-4, triple root).
+    for re, im in rev["roots_distance"]:
+        assert abs(complex(re, im) - 0.25) / 0.25 < 1e-4
     # routh_hurwitz on the characteristic polynomial agrees
     assert routh_hurwitz(rev["char_poly"])["stable"] is False

@@ -1,7 +1,8 @@
 """Rerun recordings of a comparison and a sweep, read back from the .rrd file.
 
-Uses the kinematic models (fast) and physics-like trajectories fabricated from the exact
-model with the diagnostics that ``physics.sim`` adds, so it does not need PyBullet.
+The comparison recording holds the kinematic models and a real rigid-body run (so that the
+hitch check measures the simulated hitch); the sweep and the layout checks use
+physics-like trajectories fabricated from the exact model, which are cheaper.
 """
 
 from __future__ import annotations
@@ -37,6 +38,7 @@ from kinematic import (  # noqa: E402
     simulate_exact,
     simulate_linear,
 )
+from physics.sim import simulate_physics  # noqa: E402
 
 # Scalars are stored as float64 and poses as float32 (Points3D, Transform3D): compare at
 # float32 precision, relative 2 eps plus 1 µm absolute (positions are up to ~50 m).
@@ -97,7 +99,12 @@ def fake_physics(exact: Trajectory, *, upsample: int = 2, offset: float = 0.02) 
 def comparison(tmp_path_factory):
     rr.set_strict_mode(True)
     exact, linear = _runs()
-    physics = fake_physics(exact)
+    # A real rigid-body run: its C comes from the trailer link and its B from the tractor
+    # link, so the hitch test below measures the simulated hitch, not a construction.
+    sc = Scenario()
+    physics = simulate_physics(
+        sc, VehicleParams(), HODFDriver.for_scenario(sc, default_gains(VehicleParams()))
+    )
     trajs = {"linear": linear, "exact": exact, "physics": physics}
     path = tmp_path_factory.mktemp("rrd") / "compare.rrd"
     out = log_comparison(
@@ -234,7 +241,7 @@ def test_deviation_series_equals_profile(comparison):
     s_ref, d_ref = s_ref[rows], d_ref[rows]
     _, dist, d = _temporal(path, "/plots/deviation/exact_vs_physics/B", "Scalars:scalars")
     np.testing.assert_allclose(np.sort(d.ravel()), np.sort(d_ref), rtol=F32_RTOL, atol=F32_ATOL)
-    assert d_ref.max() > 0.015  # the fabricated 2 cm offset shows
+    assert 1e-4 < d_ref.max() < 0.005  # the rigid body's sub-5 mm deviation at 0.22 m/s
     np.testing.assert_array_equal(np.sort(dist), np.sort(np.rint(s_ref * 1000).astype(np.int64)))
 
 
