@@ -271,35 +271,37 @@ def _steering(a, scenario, gains):
     return HODFDriver.for_scenario(scenario, gains, guide=a.guide, steer_limit=limit)
 
 
+def _given(a, fields: dict[str, tuple[str, object]]) -> dict[str, object]:
+    """Options the user gave, as dataclass fields: {option dest: (field, convert)}."""
+    return {
+        field: convert(getattr(a, dest))
+        for dest, (field, convert) in fields.items()
+        if getattr(a, dest) is not None
+    }
+
+
 def _physics_settings(a):
     from physics.sim import PhysicsSettings
 
-    kw = {}
-    if a.time_step is not None:
-        kw["time_step"] = a.time_step
-    if a.friction is not None:
-        kw["friction"] = a.friction
-    if a.steer_rate is not None:
-        kw["steer_rate"] = math.radians(a.steer_rate)
-    if a.contact_stiffness is not None:
-        kw["contact_stiffness"] = a.contact_stiffness
-    if a.contact_damping is not None:
-        kw["contact_damping"] = a.contact_damping
-    if a.physics_start is not None:
-        kw["start"] = a.physics_start
-    return PhysicsSettings(**kw)
+    same = float
+    return PhysicsSettings(**_given(a, {
+        "time_step": ("time_step", same),
+        "friction": ("friction", same),
+        "steer_rate": ("steer_rate", math.radians),  # deg/s on the command line
+        "contact_stiffness": ("contact_stiffness", same),
+        "contact_damping": ("contact_damping", same),
+        "physics_start": ("start", str),
+    }))  # fmt: skip
 
 
 def _build(a):
     """The rigid body's masses and sizes: the defaults, with the masses given on the CLI."""
     from physics.urdf_gen import VehicleBuild
 
-    kw = {}
-    if a.tractor_mass is not None:
-        kw["tractor_mass"] = a.tractor_mass
-    if a.trailer_mass is not None:
-        kw["trailer_mass"] = a.trailer_mass
-    return VehicleBuild(**kw)
+    return VehicleBuild(**_given(a, {
+        "tractor_mass": ("tractor_mass", float),
+        "trailer_mass": ("trailer_mass", float),
+    }))  # fmt: skip
 
 
 def _gains_line(g) -> str:

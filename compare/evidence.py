@@ -17,7 +17,6 @@ down along the run, to show where it grows.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import itertools
 import math
 import sys
@@ -28,7 +27,7 @@ import numpy as np
 from compare.comparison import compare_trajectories, default_setup
 from compare.metrics import deviation_profile
 from compare.provenance import versions, write_json
-from compare.sweep import DEFAULT_SPEEDS, DEFAULT_TOLERANCE, run_sweep
+from compare.sweep import DEFAULT_TOLERANCE, default_sweep
 from kinematic.exact import simulate_exact
 
 __all__ = ["VARIATIONS", "main", "run_evidence"]
@@ -76,17 +75,7 @@ def run_case(name: str, speed: float, jobs: int | None) -> dict[str, Any]:
         s_peak,
         ["slip_front", "slip_rear", "slip_trailer", "ay_B", *(f"load_{w}" for w in WHEELS)],
     )
-    sweep = run_sweep(
-        DEFAULT_SPEEDS,
-        dataclasses.replace(scenario, speed=DEFAULT_SPEEDS[0]),
-        params,
-        driver,
-        settings,
-        build,
-        tolerance=DEFAULT_TOLERANCE,
-        jobs=jobs,
-        progress=False,
-    )
+    sweep = default_sweep(scenario, params, driver, settings, build, jobs=jobs)
     return {
         "name": name,
         "changes": dict(zip(("scenario", "physics", "build"), VARIATIONS[name], strict=True)),

@@ -20,7 +20,7 @@ from typing import Any
 
 from compare.comparison import PAIRS, POINTS, compare_models, default_setup
 from compare.provenance import versions, write_json
-from compare.sweep import DEFAULT_SPEEDS, DEFAULT_TOLERANCE, run_sweep
+from compare.sweep import DEFAULT_SPEEDS, default_sweep
 
 __all__ = ["GOLDEN_SPEEDS", "REGEN_COMMAND", "golden_case", "golden_document", "golden_limit"]
 
@@ -66,17 +66,7 @@ def golden_case(speed: float) -> dict[str, Any]:
 def golden_limit(jobs: int | None = None) -> dict[str, Any]:
     """The limit speed of the default sweep (default speeds and tolerance)."""
     scenario, params, driver, settings, build = _setup(DEFAULT_SPEEDS[0])
-    res = run_sweep(
-        DEFAULT_SPEEDS,
-        scenario,
-        params,
-        driver,
-        settings,
-        build,
-        tolerance=DEFAULT_TOLERANCE,
-        jobs=jobs,
-        progress=False,
-    )
+    res = default_sweep(scenario, params, driver, settings, build, jobs=jobs)
     return dataclasses.asdict(res.limit)
 
 

@@ -38,6 +38,7 @@ __all__ = [
     "LimitSpeed",
     "SweepResult",
     "SweepRow",
+    "default_sweep",
     "find_limit",
     "run_sweep",
 ]
@@ -355,6 +356,23 @@ def run_sweep(
         bar.close()
     vmax = max(abs(v) for v in speeds)
     return SweepResult(rows, _limit_from(lo, hi, tolerance, vmax), exact, physics)
+
+
+def default_sweep(
+    scenario: Scenario,
+    params: VehicleParams,
+    steering: Steering,
+    physics_settings,
+    build,
+    *,
+    jobs: int | None = None,
+) -> SweepResult:
+    """The sweep of ``trailer-xval sweep`` with no options: default speeds and tolerance."""
+    return run_sweep(
+        DEFAULT_SPEEDS, dataclasses.replace(scenario, speed=DEFAULT_SPEEDS[0]), params,
+        steering, physics_settings, build, tolerance=DEFAULT_TOLERANCE, jobs=jobs,
+        progress=False,
+    )  # fmt: skip
 
 
 class _NoBar:

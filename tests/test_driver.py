@@ -7,7 +7,8 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from conftest import property_settings
+from hypothesis import assume, given
 from hypothesis import strategies as st
 
 from kinematic.driver import (
@@ -22,14 +23,7 @@ from kinematic.driver import (
 from kinematic.linear import LinearModel, cardan_roots, closed_loop_char_poly
 from kinematic.params import Scenario, VehicleParams
 
-# Deterministic, modest property runs (CI must not depend on a random seed).
-PROPERTY = settings(
-    max_examples=60,
-    deadline=None,
-    derandomize=True,
-    database=None,  # no replay of examples saved by earlier runs: CI sees the same set
-    suppress_health_check=[HealthCheck.too_slow],
-)
+PROPERTY = property_settings(60)
 
 TABLE3 = VehicleParams()
 

@@ -8,7 +8,8 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, example, given, settings
+from conftest import property_settings
+from hypothesis import assume, example, given
 from hypothesis import strategies as st
 from scipy import signal
 
@@ -25,13 +26,7 @@ from kinematic.linear import (
 )
 from kinematic.params import Scenario, VehicleParams
 
-PROPERTY = settings(
-    max_examples=80,
-    deadline=None,
-    derandomize=True,
-    database=None,  # no replay of examples saved by earlier runs: CI sees the same set
-    suppress_health_check=[HealthCheck.too_slow],
-)
+PROPERTY = property_settings(80)
 
 TABLE3 = VehicleParams()
 GAINS = default_gains(TABLE3)
