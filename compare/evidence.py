@@ -25,9 +25,9 @@ from typing import Any
 import numpy as np
 
 from compare.comparison import compare_trajectories, default_setup
-from compare.metrics import deviation_profile
+from compare.metrics import cross_track, deviation_profile
 from compare.provenance import versions, write_json
-from compare.sweep import DEFAULT_TOLERANCE, default_sweep
+from compare.sweep import DEFAULT_TOLERANCE, default_sweep, run_sweep
 from kinematic.exact import simulate_exact
 
 __all__ = ["VARIATIONS", "main", "run_evidence"]
@@ -44,6 +44,12 @@ VARIATIONS: dict[str, tuple[dict, dict, dict]] = {
     "tractor chassis 700 kg": ({}, {}, {"tractor_mass": 700.0}),
 }
 WINDOWS = (0.0, 1.0, 2.0, 5.0, 10.0, 20.0, 45.0)  # m of s
+#: Time-step study: steps per second, the speeds whose deviation is reported, and the grid
+#: of the limit search (the full default grid at 1920 Hz would cost minutes, and the limit
+#: lies above 4 m/s at every step size tried).
+CONVERGENCE_RATES = (240, 480, 960, 1920)
+CONVERGENCE_SPEEDS = (0.22, 1.0, 4.0, 6.6, 7.0)
+CONVERGENCE_GRID = (4.0, 5.0, 6.0, 7.0, 8.0)
 
 
 def _setup(changes, speed):
@@ -123,9 +129,48 @@ def _windows(phys, exact) -> list[dict[str, float | None]]:
     return out
 
 
+def run_convergence(jobs: int | None = None) -> list[dict[str, Any]]:
+    """Worst max deviation at a few speeds, and the limit speed, per physics time step."""
+    from physics.sim import simulate_physics
+
+    rows = []
+    for hz in CONVERGENCE_RATES:
+        dev = {}
+        for v in CONVERGENCE_SPEEDS:
+            scenario, params, driver, settings, build = default_setup(
+                v, settings={"time_step": 1.0 / hz}
+            )
+            exact = simulate_exact(scenario, params, driver)
+            phys = simulate_physics(scenario, params, driver, settings, build)
+            dev[repr(v)] = max(cross_track(phys, exact, p).max for p in "ABD")
+        scenario, params, driver, settings, build = default_setup(
+            CONVERGENCE_GRID[0], settings={"time_step": 1.0 / hz}
+        )
+        limit = run_sweep(
+            CONVERGENCE_GRID,
+            scenario,
+            params,
+            driver,
+            settings,
+            build,
+            tolerance=DEFAULT_TOLERANCE,
+            jobs=jobs,
+            progress=False,
+        ).limit
+        rows.append({"rate_hz": hz, "time_step": 1.0 / hz, "worst_max": dev,
+                     "limit": limit.to_dict()})  # fmt: skip
+    return rows
+
+
 def run_evidence(speed: float, jobs: int | None = None, names=None) -> dict[str, Any]:
     cases = [run_case(n, speed, jobs) for n in (names or VARIATIONS)]
-    return {"speed": speed, "tolerance": DEFAULT_TOLERANCE, "cases": cases, "versions": versions()}
+    return {
+        "speed": speed,
+        "tolerance": DEFAULT_TOLERANCE,
+        "cases": cases,
+        "convergence": run_convergence(jobs),
+        "versions": versions(),
+    }
 
 
 def markdown(res: dict[str, Any]) -> str:
@@ -173,6 +218,32 @@ def markdown(res: dict[str, Any]) -> str:
             f"{w['slip_rear_deg']:.2f}/{w['slip_trailer_deg']:.2f} | {w['ay']:.2f} "
             f"| {w['min_load_rear_left'] / 1e3:.2f}/{w['min_load_rear_right'] / 1e3:.2f} |"
         )
+    conv = res.get("convergence")
+    if conv:
+        speeds = list(conv[0]["worst_max"])
+        lines += [
+            "",
+            "Time-step study: worst max cross-track deviation of A, B, D (m) per physics step, "
+            f"and the limit speed found on the grid {', '.join(f'{v:g}' for v in CONVERGENCE_GRID)}"
+            " m/s:",
+            "",
+            "| steps per s | "
+            + " | ".join(f"{float(v):g} m/s" for v in speeds)
+            + " | limit speed |",
+            "|---" * (len(speeds) + 2) + "|",
+        ]
+        for r in conv:
+            lim = r["limit"]
+            lim_txt = (
+                f"{lim['speed']:.2f} m/s"
+                if lim["reached"] and lim["speed"] is not None
+                else lim["line"].removeprefix("limit speed: ")
+            )
+            lines.append(
+                f"| {r['rate_hz']} | "
+                + " | ".join(f"{r['worst_max'][v]:.4f}" for v in speeds)
+                + f" | {lim_txt} |"
+            )
     return "\n".join(lines) + "\n"
 
 
