@@ -173,6 +173,13 @@ def run_evidence(speed: float, jobs: int | None = None, names=None) -> dict[str,
     }
 
 
+def _limit_text(lim: dict[str, Any]) -> str:
+    """A limit speed (``LimitSpeed.to_dict()``) for a table cell."""
+    if lim["reached"] and lim["speed"] is not None:
+        return f"{lim['speed']:.2f} m/s"
+    return lim["line"].removeprefix("limit speed: ")
+
+
 def markdown(res: dict[str, Any]) -> str:
     v = res["speed"]
     lines = [
@@ -188,11 +195,7 @@ def markdown(res: dict[str, Any]) -> str:
     for c in res["cases"]:
         pk, at, ax = c["peak_slip_deg"], c["at_peak_slip"], c["peak_slip_axle"]
         lim = c["limit"]
-        lim_txt = (
-            f"{lim['speed']:.2f} m/s"
-            if lim["reached"] and lim["speed"] is not None
-            else lim["line"].removeprefix("limit speed: ")
-        )
+        lim_txt = _limit_text(lim)
         lines.append(
             f"| {c['name']} | {c['max']['A']:.4f} | {c['max']['B']:.4f} | {c['max']['D']:.4f} "
             f"| {c['s_at_max'][c['worst_point']]:.1f} "
@@ -234,11 +237,7 @@ def markdown(res: dict[str, Any]) -> str:
         ]
         for r in conv:
             lim = r["limit"]
-            lim_txt = (
-                f"{lim['speed']:.2f} m/s"
-                if lim["reached"] and lim["speed"] is not None
-                else lim["line"].removeprefix("limit speed: ")
-            )
+            lim_txt = _limit_text(lim)
             lines.append(
                 f"| {r['rate_hz']} | "
                 + " | ".join(f"{r['worst_max'][v]:.4f}" for v in speeds)
