@@ -52,10 +52,6 @@ CONVERGENCE_SPEEDS = (0.22, 1.0, 4.0, 6.6, 7.0)
 CONVERGENCE_GRID = (4.0, 5.0, 6.0, 7.0, 8.0)
 
 
-def _setup(changes, speed):
-    return default_setup(speed, *changes)
-
-
 def _at(traj, s_value: float, names) -> dict[str, float]:
     i = int(np.argmin(np.abs(traj["s"] - s_value)))
     return {n: float(traj[n][i]) for n in names}
@@ -65,7 +61,7 @@ def run_case(name: str, speed: float, jobs: int | None) -> dict[str, Any]:
     from physics.sim import simulate_physics
     from physics.urdf_gen import WHEELS
 
-    scenario, params, driver, settings, build = _setup(VARIATIONS[name], speed)
+    scenario, params, driver, settings, build = default_setup(speed, *VARIATIONS[name])
     exact = simulate_exact(scenario, params, driver)
     phys = simulate_physics(scenario, params, driver, settings, build)
     comp = compare_trajectories(scenario, params, {"exact": exact, "physics": phys})

@@ -28,13 +28,9 @@ GOLDEN_SPEEDS = (0.22, 0.5, 1.0, 2.0, 4.0, 6.0, 8.0)
 REGEN_COMMAND = ".venv/bin/python -m compare.regression --write tests/golden/regression.json"
 
 
-def _setup(speed: float):
-    return default_setup(speed)
-
-
 def golden_case(speed: float) -> dict[str, Any]:
     """The figures of one speed: what the golden file stores and the test recomputes."""
-    scenario, params, driver, settings, build = _setup(speed)
+    scenario, params, driver, settings, build = default_setup(speed)
     comp = compare_models(scenario, params, driver, settings, build)
     phys = comp.trajectories["physics"]
 
@@ -65,13 +61,13 @@ def golden_case(speed: float) -> dict[str, Any]:
 
 def golden_limit(jobs: int | None = None) -> dict[str, Any]:
     """The limit speed of the default sweep (default speeds and tolerance)."""
-    scenario, params, driver, settings, build = _setup(DEFAULT_SPEEDS[0])
+    scenario, params, driver, settings, build = default_setup(DEFAULT_SPEEDS[0])
     res = default_sweep(scenario, params, driver, settings, build, jobs=jobs)
     return dataclasses.asdict(res.limit)
 
 
 def golden_document(jobs: int | None = None) -> dict[str, Any]:
-    scenario, params, driver, settings, build = _setup(GOLDEN_SPEEDS[0])
+    scenario, params, driver, settings, build = default_setup(GOLDEN_SPEEDS[0])
     return {
         "regenerate": REGEN_COMMAND,
         "scenario": {k: v for k, v in scenario.to_dict().items() if k != "speed"},
