@@ -656,6 +656,8 @@ def run_sweep(
     converge_steps: Sequence[int] | None = None,
     tyre=None,
     settings_spread: bool = False,
+    measure: Callable[[Trajectory, Trajectory | None], dict[str, Any]] = measure,
+    tag: tuple[tuple[str, Any], ...] = (),
 ) -> SweepResult:
     """Run each engine at each speed against the exact model; find each engine's limit.
 
@@ -666,7 +668,8 @@ def run_sweep(
     scenario : Scenario
         Template; its speed is replaced by each grid speed.
     engines : sequence of str, optional
-        Engines of :data:`physics.engine.ENGINES` (aliases accepted); all by default.
+        Engines of :data:`physics.engine.ENGINES` (aliases accepted); all by default (None).
+        An empty sequence with ``tyre`` sweeps the dynamic model alone.
     tolerance : float
         Max cross-track deviation allowed, m.
     jobs : int, optional
@@ -693,8 +696,19 @@ def run_sweep(
         Find each engine's limit again at the default step with each of its
         :func:`settings_variants` (rows in :attr:`SweepResult.spread_rows`), and put the
         lowest and highest in :attr:`LimitSpeed.settings_spread`.
+    measure : callable
+        ``measure(trajectory, reference) -> figures`` of each run (:data:`study.runner.
+        Measure`; picklable, it travels to the workers): the cross-track deviation over the
+        whole run by default (:func:`compare.runs.measure`). A search measured otherwise
+        must say so in ``tag``: the case's key, and so the journal, covers the tag only.
+    tag : tuple of (str, value)
+        Labels added to every case of the grid and the refinement (part of their key).
     """
-    names = tuple(dict.fromkeys(canonical_engine(e) for e in (engines or engine_names())))
+    names = tuple(
+        dict.fromkeys(canonical_engine(e) for e in (engine_names() if engines is None else engines))
+    )
+    if not names and tyre is None:
+        raise InputError("engines = () is not allowed without a tyre: there is nothing to sweep")
     names = (*names, DYNAMIC) if tyre is not None else names
     jobs = jobs or os.cpu_count() or 1
     if not 1 <= jobs <= MAX_JOBS:
@@ -703,6 +717,7 @@ def run_sweep(
         scenario, params, steering, physics_settings or PhysicsSettings(),
         build or VehicleBuild(), names, tyre, converge_steps,
         keep="decimated" if keep_runs else "none", on_row=on_row, progress=progress,
+        measure=measure, tag=tag,
     )  # fmt: skip
     with contextlib.ExitStack() as stack:
         if executor is None and jobs > 1:  # one job: every case in this process
@@ -725,12 +740,13 @@ class _Sweep:
 
     def __init__(
         self, scenario, params, steering, settings, build, names, tyre, converge_steps, *,
-        keep: str, on_row, progress: bool,
+        keep: str, on_row, progress: bool, measure=measure, tag=(),
     ) -> None:  # fmt: skip
         self.scenario, self.params, self.steering = scenario, params, steering
         self.settings, self.build, self.names, self.tyre = settings, build, names, tyre
         self.converge_steps = converge_steps
         self.keep, self.on_row, self.progress = keep, on_row, progress
+        self.measure, self.tag = measure, tuple(tag)
         self.rigid = [n for n in names if n != DYNAMIC]
         self.executor: cf.Executor | None = None
         self.rows: list[SweepRow] = []
@@ -743,7 +759,7 @@ class _Sweep:
     def case(self, engine: str, v: float, kind: str) -> Case:
         return Case(
             engine, dataclasses.replace(self.scenario, speed=v), self.params, self.steering,
-            self.settings, self.build, keep=self.keep, tag=(("kind", kind),),
+            self.settings, self.build, keep=self.keep, tag=(("kind", kind), *self.tag),
             tyre=self.tyre if engine == DYNAMIC else None,
         )  # fmt: skip
 
@@ -763,7 +779,7 @@ class _Sweep:
         n = len(self.rows)
         self._bar = _progress(len(cases), self.progress, f"sweep: {phase}")
         try:
-            run_cases(cases, self.executor, self.on_result, measure=measure)
+            run_cases(cases, self.executor, self.on_result, measure=self.measure)
         finally:
             self._bar.close()
             self._bar = _NoBar()

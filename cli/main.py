@@ -7,7 +7,8 @@ refined time steps: Richardson extrapolation and the GCI), tyre (steady-state co
 the lateral law each engine simulates), tyres (the tyre presets and their sources), study
 (grids, Monte Carlo draws and limit searches from a TOML file, resumable, on processes or
 Dask), replay (a logged drive through the exact and dynamic models, and the effective
-geometry fitted from it). Angles on the command line are in degrees; everything else is SI.
+geometry fitted from it), rule (the limit as one rule over vehicles and tyres, fitted
+leaving one vehicle out). Angles on the command line are in degrees; everything else is SI.
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import re
 import sys
 
 from campaigns.options import apply_vehicle
-from cli import analyze, compare, converge, replay, simulate, study, sweep, tyre, tyres
+from cli import analyze, compare, converge, replay, rule, simulate, study, sweep, tyre, tyres
 from cli.common import (
     DEPRECATED,
     PROG,
@@ -34,7 +35,7 @@ _REAL = r"(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?"
 _NEGATIVE_NUMBER = rf"^-{_REAL}(j|[-+]{_REAL}j)?$"
 
 #: The subcommand modules, in the order of ``--help``: each has add_parser(sub) and run(a).
-COMMANDS = (analyze, simulate, compare, sweep, tyre, tyres, converge, study, replay)
+COMMANDS = (analyze, simulate, compare, sweep, tyre, tyres, converge, study, replay, rule)
 
 
 class Parser(argparse.ArgumentParser):
