@@ -1,0 +1,150 @@
+"""The limit as a rule (campaigns/rule.py, trailer-xval rule): the scaled manoeuvre, the
+driver's length, the leave-one-out fit, one small search through the journal and its
+resume, and bad input."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from campaigns.rule import (
+    GRAVITY,
+    LapMeasure,
+    RuleLimit,
+    RuleSpec,
+    ScaledManoeuvre,
+    driver_length,
+    fit_rule,
+    load_rule_spec,
+    run_rule,
+    search_inputs,
+    vehicle_length,
+)
+from cli.main import main
+from kinematic.driver import default_gains
+from kinematic.errors import InputError
+from physics.vehicle_presets import vehicle_preset
+from study.runner import run_case
+
+
+def test_the_scaled_manoeuvre_is_the_default_on_table3_and_scales_with_the_length():
+    s = ScaledManoeuvre.reference()
+    t3 = search_inputs("table3", "tractor-bias-mid", "lane-change", s)
+    assert t3.scenario.lane_width == pytest.approx(6.0, rel=1e-12)
+    assert t3.scenario.distance == pytest.approx(45.0, rel=1e-12)
+    assert t3.tolerance == pytest.approx(0.05, rel=1e-12)
+    assert dataclasses.astuple(t3.steering.gains) == pytest.approx(
+        dataclasses.astuple(default_gains(t3.params)), rel=1e-12
+    )
+    kraz = search_inputs("chrono-kraz-semitrailer", "truck80-tmeasy", "steady-turn", s)
+    f = vehicle_length(kraz.params) / vehicle_length(t3.params)  # 12.23 / 3.34
+    assert f == pytest.approx((4.78 - 0.14 + 7.59) / (1.32 + 0.42 + 1.60))
+    assert kraz.tolerance == pytest.approx(0.05 * f)
+    assert isinstance(kraz.measure, LapMeasure)
+    assert kraz.measure.start == pytest.approx(60.0 * f)
+    assert kraz.scenario.path.pieces[0].radius == pytest.approx(10.0 * f)
+
+
+def test_the_drivers_length_is_three_over_the_pole_minus_l2():
+    # Table 2 with a triple pole p: K1 / K2 = 3 / |p| - l2 (closed form).
+    for name in ("table3", "chrono-sedan-trailer", "chrono-kraz-semitrailer"):
+        s = search_inputs(name, "tractor-bias-mid", "lane-change")
+        pole = ScaledManoeuvre.reference().pole / vehicle_length(s.params)
+        assert driver_length(s.steering.gains) == pytest.approx(
+            3.0 / abs(pole) - s.params.l2, rel=1e-9
+        )
+
+
+def _limit(vehicle, tyre, speed, kappa=0.1, k=5.0, tol=0.05, driver=10.0):
+    return RuleLimit(
+        vehicle, tyre, "lane-change", "found", speed, speed - 0.01, speed + 0.01, k, 0.7,
+        3.0, 2.0, tol, kappa, None, None, driver,
+    )  # fmt: skip
+
+
+def test_leave_one_out_predicts_the_left_out_limit_from_the_others_constant():
+    # Two vehicles whose Pi differ by a factor 4: leaving one out predicts it from the
+    # other's Pi*, so its speed is off by sqrt(4) (closed form: V ~ sqrt(Pi*)).
+    a = _limit("a", "t", 2.0)
+    b = dataclasses.replace(_limit("b", "t", 2.0), kappa_peak=0.4)  # Pi x4 at the same V
+    assert b.pi / a.pi == pytest.approx(4.0)
+    (fit,) = fit_rule([a, b])
+    errors = {lo.vehicle: lo.errors[0][3] for lo in fit.left_out}
+    assert errors["a"] == pytest.approx(1.0)  # predicted 2x too fast
+    assert errors["b"] == pytest.approx(-0.5)
+    assert fit.pi_star == pytest.approx(math.sqrt(a.pi * b.pi))
+    assert a.pi == pytest.approx(4.0 * 0.1 * 10.0 / (5.0 * GRAVITY * 0.05))
+    # The same Pi on both: no error, whatever k and T.
+    c = dataclasses.replace(_limit("c", "t", 3.0, k=10.0), tolerance=0.05 * 9 / 8)
+    (fit,) = fit_rule([a, c])
+    assert c.pi == pytest.approx(a.pi)
+    assert max(lo.worst for lo in fit.left_out) == pytest.approx(0.0, abs=1e-12)
+    with pytest.raises(InputError, match="length = 'x' is not allowed"):
+        fit_rule([a, b], "x")
+
+
+def test_the_deviation_at_the_measured_limit_is_the_tolerance():
+    # The study's table3 lane change on tractor-bias-mid: its limit 1.471 m/s (measured by
+    # trailer-xval rule studies/rule.toml; docs/rule.md), where the worst deviation is T.
+    s = search_inputs("table3", "tractor-bias-mid", "lane-change")
+    sc = dataclasses.replace(s.scenario, speed=1.471)
+    from study.cases import Case
+
+    r = run_case(Case("dynamic", sc, s.params, s.steering, build=s.build, tyre=s.tyre), s.measure)
+    worst = max(r.figures["max_dev"].values())
+    assert worst == pytest.approx(0.05, rel=0.02)  # measured 0.0500 m
+    # The plan's peak a_y of B (V^2 max|kappa_B|) is close to the run's own (0.33 against
+    # 0.41 m/s^2 measured: the dynamic model's peak is higher, its path is not the plan's).
+    assert s.kappa_peak() * 1.471**2 == pytest.approx(0.329, rel=0.05)
+
+
+def test_a_search_runs_through_the_journal_and_resumes(tmp_path):
+    spec = RuleSpec(("table3",), ("tractor-bias-mid",), ("lane-change",), speeds=(1.45, 1.49))
+    first = run_rule(spec, tmp_path, jobs=1)
+    (lim,) = first.limits
+    assert lim.status == "found"
+    assert lim.speed == pytest.approx(1.471, abs=0.01)  # measured 1.471 m/s
+    assert (first.ran, first.skipped) == (2, 0)  # the grid's two: the bracket is 0.04 m/s
+    again = run_rule(spec, tmp_path, jobs=1)
+    assert (again.ran, again.skipped) == (0, 2)
+    assert again.limits == first.limits
+    lines = (tmp_path / "journal.jsonl").read_text().splitlines()
+    assert len(lines) == 2 and all(json.loads(x)["status"] == "ok" for x in lines)
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("[rule]\nvehicles = ['commonroad-semitrailer']\ntyres = ['road-radial-mid']\n",
+         "vehicles[0] = 'commonroad-semitrailer' is not allowed"),
+        ("[rule]\nvehicles = ['table3']\ntyres = ['nope']\n", "tyres[0] = 'nope' is not allowed"),
+        ("[rule]\nvehicles = ['table3']\ntyres = ['road-radial-mid']\nspeeds = [2.0, 1.0]\n",
+         "speeds = [2.0, 1.0] is not allowed"),
+        ("[rule]\nvehicles = ['table3']\ntyres = ['road-radial-mid']\nmanoeuvres = ['x']\n",
+         "manoeuvres[0] = 'x' is not allowed"),
+        ("[rule]\nvehicles = ['chrono-kraz-semitrailer']\ntyres = ['road-radial-mid']\n"
+         "spot = [{vehicle = 'chrono-kraz-semitrailer', tyre = 'road-radial-mid', "
+         "manoeuvre = 'lane-change'}]\n", "spot[0] vehicle = 'chrono-kraz-semitrailer' is not"),
+        ("[rule]\nvehicles = ['table3']\ntyres = ['road-radial-mid']\nspeed = [1.0]\n",
+         "[rule] speed is not allowed"),
+    ],
+)  # fmt: skip
+def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys, text, message):
+    path = tmp_path / "r.toml"
+    path.write_text(text)
+    with pytest.raises(InputError, match=message.replace("[", r"\[")):
+        load_rule_spec(path)
+    assert main(["rule", str(path), "--out-dir", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and message in err
+
+
+def test_the_study_file_in_studies_loads():
+    spec = load_rule_spec(Path(__file__).resolve().parents[1] / "studies" / "rule.toml")
+    assert len(spec.vehicles) >= 3 and len(spec.tyres) >= 3
+    assert spec.manoeuvres == ("lane-change", "steady-turn")
+    assert all(vehicle_preset(p.vehicle).h >= 0 for p in spec.spot)
