@@ -36,6 +36,7 @@ cross-track deviation of A, B and D from the exact no-slip model, :mod:`compare.
 found by the sweep's own search (:func:`campaigns.sweep.run_sweep` on the dynamic model):
 
 * ``lane-change``: the worst of the three max deviations over the whole run crosses T.
+  ``lane-change-ramp`` is the same with the ramp start (the scaled ramp distance).
 * ``steady-turn``: the circle of radius R at B entered on its tangent; its limit is where
   the worst of the three max deviations **over the measured lap** (s >= the settling
   distance: the steady turn, not its entry) crosses T (:class:`LapMeasure`). The HODF has no
@@ -82,7 +83,9 @@ from physics.tyre_presets import canonical_preset, tyre_preset_spec
 from physics.vehicle_presets import VEHICLE_NAMES, vehicle_preset
 
 __all__ = [
+    "DEFAULT_MANOEUVRES",
     "GRAVITY",
+    "LENGTHS",
     "MANOEUVRES",
     "REFERENCE_VEHICLE",
     "LapMeasure",
@@ -91,6 +94,7 @@ __all__ = [
     "RuleSpec",
     "ScaledManoeuvre",
     "Search",
+    "driver_length",
     "fit_rule",
     "lever_arm",
     "load_rule_spec",
@@ -101,7 +105,12 @@ __all__ = [
 ]
 
 GRAVITY = 9.81  # m/s^2, physics.rig.GRAVITY
-MANOEUVRES = ("lane-change", "steady-turn")
+#: The manoeuvres a rule study takes: the two of issue 25, and the lane change with the
+#: ramp start (the driver's output scaled from 0 to 1 over the scaled ramp distance), which
+#: removes the steering step of the eq6 start (docs/rule.md: why the lane change does not
+#: collapse).
+MANOEUVRES = ("lane-change", "steady-turn", "lane-change-ramp")
+DEFAULT_MANOEUVRES = MANOEUVRES[:2]
 REFERENCE_VEHICLE = "table3"
 #: The sweep's default tolerance, m (campaigns.sweep.DEFAULT_TOLERANCE), on Table 3.
 _REFERENCE_TOLERANCE = 0.05
@@ -157,6 +166,8 @@ class ScaledManoeuvre:
         state is constant along it; the scenario's default is one lap).
     sample : float
         The kinematic models' sample spacing / ell.
+    ramp : float
+        The ramp start's ramp distance / ell (``lane-change-ramp`` only).
     """
 
     lane_width: float
@@ -166,6 +177,7 @@ class ScaledManoeuvre:
     radius: float
     settle: float
     sample: float
+    ramp: float
     laps: float = 0.25
 
     @classmethod
@@ -176,7 +188,7 @@ class ScaledManoeuvre:
         return cls(
             d.lane_width / ell, d.distance / ell, DEFAULT_POLES[0] * ell,
             _REFERENCE_TOLERANCE / ell, STEADY_RADIUS / ell, SETTLE / ell,
-            d.sample_distance / ell,
+            d.sample_distance / ell, d.ramp_distance / ell,
         )  # fmt: skip
 
     def to_dict(self) -> dict[str, float]:
@@ -274,10 +286,13 @@ def search_inputs(
     params = vehicle_preset(vehicle).params()
     build = _dynamic_build(vehicle)
     ell = vehicle_length(params)
-    if manoeuvre == "lane-change":
+    if manoeuvre in ("lane-change", "lane-change-ramp"):
+        ramp = (
+            {"start": "ramp", "ramp_distance": s.ramp * ell} if manoeuvre.endswith("ramp") else {}
+        )
         sc = lane_change(
             speed=1.0, lane_width=s.lane_width * ell, distance=s.distance * ell,
-            sample_distance=s.sample * ell,
+            sample_distance=s.sample * ell, **ramp,
         )  # fmt: skip
         meas: Any = whole_run_measure
     else:
@@ -312,7 +327,7 @@ class RuleSpec:
 
     vehicles: tuple[str, ...]
     tyres: tuple[str, ...]
-    manoeuvres: tuple[str, ...] = MANOEUVRES
+    manoeuvres: tuple[str, ...] = DEFAULT_MANOEUVRES
     speeds: tuple[float, ...] = DEFAULT_SPEEDS
     engines: tuple[str, ...] = ("pybullet", "mujoco")
     spot: tuple[SpotPoint, ...] = ()
@@ -371,7 +386,9 @@ def load_rule_spec(path: str | Path) -> RuleSpec:
             )
     vehicles = _names(where, "vehicles", rule.get("vehicles"), _vehicle)
     tyres = _names(where, "tyres", rule.get("tyres"), canonical_preset)
-    manoeuvres = _names(where, "manoeuvres", rule.get("manoeuvres", list(MANOEUVRES)), _manoeuvre)
+    manoeuvres = _names(
+        where, "manoeuvres", rule.get("manoeuvres", list(DEFAULT_MANOEUVRES)), _manoeuvre
+    )
     engines = _names(where, "engines", rule.get("engines", ["pybullet", "mujoco"]), _engine)
     speeds = rule.get("speeds", list(DEFAULT_SPEEDS))
     if (
@@ -866,6 +883,8 @@ def plot_rule(limits: Sequence[RuleLimit], fits: Sequence[RuleFit], path: str | 
                         color=colours[tyres.index(x.tyre) % len(colours)], ms=7)  # fmt: skip
             if col == 0 and m in stars:
                 ax.axvline(stars[m], color="0.5", ls="--", lw=1)
+            ax.set_xlim(left=0.0)  # a collapse is a vertical line, a spread is a cloud
+            ax.set_ylim(bottom=0.0)
             ax.set_xlabel(label)
             ax.set_ylabel("limit speed (m/s)")
             ax.set_title(m)

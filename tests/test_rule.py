@@ -146,5 +146,5 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys, text, message):
 def test_the_study_file_in_studies_loads():
     spec = load_rule_spec(Path(__file__).resolve().parents[1] / "studies" / "rule.toml")
     assert len(spec.vehicles) >= 3 and len(spec.tyres) >= 3
-    assert spec.manoeuvres == ("lane-change", "steady-turn")
+    assert spec.manoeuvres[:2] == ("lane-change", "steady-turn")
     assert all(vehicle_preset(p.vehicle).h >= 0 for p in spec.spot)
