@@ -96,10 +96,11 @@ def test_the_deviation_at_the_measured_limit_is_the_tolerance():
 
     r = run_case(Case("dynamic", sc, s.params, s.steering, build=s.build, tyre=s.tyre), s.measure)
     worst = max(r.figures["max_dev"].values())
-    assert worst == pytest.approx(0.05, rel=0.02)  # measured 0.0500 m
-    # The plan's peak a_y of B (V^2 max|kappa_B|) is close to the run's own (0.33 against
-    # 0.41 m/s^2 measured: the dynamic model's peak is higher, its path is not the plan's).
-    assert s.kappa_peak() * 1.471**2 == pytest.approx(0.329, rel=0.05)
+    assert worst == pytest.approx(0.05, abs=5e-5)  # measured 0.049983 m (1.7e-5 below T)
+    # The plan's peak a_y of B, V^2 max|kappa_B|: measured 0.328885 m/s^2 (the dynamic
+    # run's own peak at the limit, interpolated by the sweep, was 0.316 m/s^2). The exact
+    # model is deterministic: a tolerance of a few ulps' worth of its sampling.
+    assert s.kappa_peak() * 1.471**2 == pytest.approx(0.328885, rel=1e-5)
 
 
 def test_a_search_runs_through_the_journal_and_resumes(tmp_path):
@@ -107,7 +108,8 @@ def test_a_search_runs_through_the_journal_and_resumes(tmp_path):
     first = run_rule(spec, tmp_path, jobs=1)
     (lim,) = first.limits
     assert lim.status == "found"
-    assert lim.speed == pytest.approx(1.471, abs=0.01)  # measured 1.471 m/s
+    # measured 1.47109 m/s (the study, refined to 0.05 m/s from its own grid: 1.47121)
+    assert lim.speed == pytest.approx(1.4711, abs=3e-4)
     assert (first.ran, first.skipped) == (2, 0)  # the grid's two: the bracket is 0.04 m/s
     again = run_rule(spec, tmp_path, jobs=1)
     assert (again.ran, again.skipped) == (0, 2)
