@@ -103,7 +103,7 @@ def test_the_deviation_at_the_measured_limit_is_the_tolerance():
     assert s.kappa_peak() * 1.471**2 == pytest.approx(0.328885, rel=1e-5)
 
 
-def test_a_search_runs_through_the_journal_and_resumes(tmp_path):
+def test_a_search_runs_through_the_journal_and_resumes(tmp_path, capsys, monkeypatch):
     spec = RuleSpec(("table3",), ("tractor-bias-mid",), ("lane-change",), speeds=(1.45, 1.49))
     first = run_rule(spec, tmp_path, jobs=1)
     (lim,) = first.limits
@@ -116,6 +116,23 @@ def test_a_search_runs_through_the_journal_and_resumes(tmp_path):
     assert again.limits == first.limits
     lines = (tmp_path / "journal.jsonl").read_text().splitlines()
     assert len(lines) == 2 and all(json.loads(x)["status"] == "ok" for x in lines)
+    # The command on the same study file resumes too; without matplotlib it says so.
+    import compare.plot
+
+    def no_matplotlib():
+        raise InputError("--plot needs matplotlib: pip install 'tractor-trailer-xval[plot]'")
+
+    monkeypatch.setattr(compare.plot, "pyplot", no_matplotlib)
+    study = tmp_path / "one.toml"
+    study.write_text(
+        "[rule]\nvehicles = ['table3']\ntyres = ['tractor-bias-mid']\n"
+        "manoeuvres = ['lane-change']\nspeeds = [1.45, 1.49]\n"
+    )
+    assert main(["rule", str(study), "--out-dir", str(tmp_path)]) == 0
+    out = capsys.readouterr().out
+    assert "0 cases ran, 2 from the journal" in out
+    assert "no plot: --plot needs matplotlib" in out
+    assert json.loads((tmp_path / "rule.json").read_text())["limits"][0]["speed"] == lim.speed
 
 
 @pytest.mark.parametrize(
