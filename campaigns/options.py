@@ -23,6 +23,7 @@ from study.executors import MAX_JOBS
 __all__ = [
     "BRUSH_OPTIONS",
     "CONTACT_OPTIONS",
+    "DEFAULT_CONTACT",
     "EIGEN_SPEEDS",
     "ENGINE_CHOICES",
     "MASS_OPTIONS",
@@ -55,6 +56,7 @@ __all__ = [
     "positive_float",
     "positive_int",
     "relaxation_length",
+    "resolve_contact",
     "scenario",
     "steering",
     "tyre_contact",
@@ -471,6 +473,19 @@ CONTACT_OPTIONS = ("cornering_coefficient", "load_sensitivity")
 SHARED_TYRE_OPTIONS = ("tyre_preset", "tyre_friction", "relaxation_length")
 
 
+#: The rigid bodies' contact where ``--contact`` is not given: the brush tyre, a real
+#: vehicle's (issue 24); ``--contact engine`` is each engine's own wheel-ground contact.
+DEFAULT_CONTACT = "tyre"
+
+
+def resolve_contact(a, rigid: bool = True) -> None:
+    """Put :data:`DEFAULT_CONTACT` in ``a.contact`` where the command runs a rigid body
+    (``rigid``) and none was given; ``a.contact_given`` keeps whether one was."""
+    a.contact_given = getattr(a, "contact", None) is not None
+    if not a.contact_given and rigid:
+        a.contact = DEFAULT_CONTACT
+
+
 def add_contact(p: argparse.ArgumentParser, shared: bool = True) -> None:
     """``--contact`` and the rigid bodies' tyre; with ``shared=False`` (a command without
     the dynamic model's options) also ``--tyre-preset``, ``--tyre-friction`` and
@@ -483,11 +498,11 @@ def add_contact(p: argparse.ArgumentParser, shared: bool = True) -> None:
         "--contact",
         choices=CONTACTS,
         default=None,
-        help="engine (the default): the engine's own contact, with --friction; tyre: the "
-        "contact carries the normal force only, and the brush tyre of physics/tyre.py "
-        "(a relaxing deflection per wheel, k times each wheel's load from the engine, a "
-        "speed controller on the driven wheels) the rest; on both engines. Tyre "
-        "options: --tyre-preset, --cornering-coefficient, "
+        help="tyre (the default; sweep: both, one section each): the contact carries the "
+        "normal force only, and the brush tyre of physics/tyre.py (a relaxing deflection "
+        "per wheel, k times each wheel's load from the engine, a speed controller on the "
+        "driven wheels) the rest, on both engines; engine: the engine's own contact, with "
+        "--friction. Tyre options: --tyre-preset, --cornering-coefficient, "
         "--tyre-friction, --relaxation-length, --load-sensitivity",
     )
     g.add_argument(
@@ -543,8 +558,8 @@ def add_contact(p: argparse.ArgumentParser, shared: bool = True) -> None:
 
 def tyre_contact(a, build=None):
     """The rigid bodies' tyre (:class:`physics.tyre_contact.TyreContact`) the options give,
-    or None for ``--contact engine`` (the default); UserError for an option that does not
-    fit the contact."""
+    or None for ``--contact engine`` (or no ``--contact`` where :func:`resolve_contact` has
+    not put the default in); UserError for an option that does not fit the contact."""
     from physics.tyre import LoadSensitivity
     from physics.tyre_contact import TyreContact
 
@@ -561,9 +576,11 @@ def tyre_contact(a, build=None):
                 )
         return None
     if getattr(a, "friction", None) is not None:
+        default = "" if getattr(a, "contact_given", True) else " (the default)"
         raise UserError(
-            f"--friction {a.friction:g} is not allowed with --contact tyre: it is the engine "
-            "contact's friction (give the tyre's with --tyre-friction)"
+            f"--friction {a.friction:g} is not allowed with --contact tyre{default}: it is "
+            "the engine contact's friction (give the tyre's with --tyre-friction, or "
+            "--contact engine)"
         )
     build = build or vehicle_build(a)
     radii = tuple(build.wheel_radius(axle) for axle in ("front", "rear", "trailer"))

@@ -90,6 +90,11 @@ BRACKET = 0.05  # m/s, width to which the limit is refined
 #: bracket do not depend on --jobs or on the machine's CPU count; the runs of one round
 #: go in parallel.
 SECTION_POINTS = 2
+#: Where a step-converged search starts (:func:`run_sweep`'s ``converge_from``).
+CONVERGE_FROM = ("grid", "refined")
+#: Moves of one bracket width each way that a search from a refined bracket takes before
+#: it continues along the grid (:func:`_fine_ladder`).
+FINE_MOVES = 4
 DYNAMIC = "dynamic"  # the linear-tyre dynamic model, swept beside the engines on request
 #: m/s: the slope of the step-converged figure at the crossing (which turns the GCI into
 #: speed) is fitted through the converged speeds this close to it: the last rounds of the
@@ -217,6 +222,9 @@ class LimitSpeed:
     peak_slip_deg: float | None = None
     #: The limit's spread over the engine's own contact settings (None: not searched).
     settings_spread: SettingsSpread | None = None
+    #: What the line's head says of the contact after the engine ("" for nothing): the
+    #: main job's ``engine contact, not a tyre``.
+    contact: str = ""
 
     @property
     def status(self) -> str:
@@ -236,7 +244,8 @@ class LimitSpeed:
         (:meth:`SettingsSpread.fields`).
         """
         rev = " in reverse" if any(v is not None and v < 0 for v in (self.lo, self.hi)) else ""
-        head = f"limit speed ({self.engine}):"
+        label = f", {self.contact}" if self.contact else ""
+        head = f"limit speed ({self.engine}{label}):"
         tol = f"tolerance {self.tolerance:.3f} m"
         conv = self.convergence
 
@@ -626,6 +635,21 @@ def _converged_limit(
     )
 
 
+def _fine_ladder(lo: float | None, hi: float | None, ladder: Sequence[float]) -> list[float]:
+    """The speeds a search started from a refined bracket moves along: steps of the
+    bracket's width out from it (up to :data:`FINE_MOVES` each way), then the grid's
+    speeds beyond, in order of |V|. Without both ends, the grid itself."""
+    if lo is None or hi is None:
+        return list(ladder)
+    w = hi - lo
+    fine = [lo - j * w for j in range(FINE_MOVES, 0, -1)] + [lo, hi]
+    fine += [hi + j * w for j in range(1, FINE_MOVES + 1)]
+    fine = [v for v in fine if abs(v) >= abs(ladder[0]) and v * lo > 0]
+    a, b = min(fine, key=abs), max(fine, key=abs)
+    out = [v for v in ladder if abs(v) < abs(a)] + fine + [v for v in ladder if abs(v) > abs(b)]
+    return sorted(out, key=abs)
+
+
 def _coarser_level(steps: Sequence[int]) -> int | None:
     """Steps per second one level coarser than ``steps`` (``steps[0] / r``), for the
     four-level check of the bracket ends: 240 for 480/960/1920. None where ``steps`` has
@@ -656,6 +680,8 @@ def run_sweep(
     converge_steps: Sequence[int] | None = None,
     tyre=None,
     settings_spread: bool = False,
+    converge_from: str = "grid",
+    grid_chunk: int | None = None,
 ) -> SweepResult:
     """Run each engine at each speed against the exact model; find each engine's limit.
 
@@ -666,7 +692,8 @@ def run_sweep(
     scenario : Scenario
         Template; its speed is replaced by each grid speed.
     engines : sequence of str, optional
-        Engines of :data:`physics.engine.ENGINES` (aliases accepted); all by default.
+        Engines of :data:`physics.engine.ENGINES` (aliases accepted); all by default (None).
+        Empty, with a ``tyre``: the dynamic model alone.
     tolerance : float
         Max cross-track deviation allowed, m.
     jobs : int, optional
@@ -693,9 +720,24 @@ def run_sweep(
         Find each engine's limit again at the default step with each of its
         :func:`settings_variants` (rows in :attr:`SweepResult.spread_rows`), and put the
         lowest and highest in :attr:`LimitSpeed.settings_spread`.
+    converge_from : str
+        Where the step-converged search starts: ``"grid"`` (the grid's bracket, both
+        searches in the same batches) or ``"refined"`` (the default step's refined
+        bracket, once that search has ended, moving by the bracket's width: fewer runs at
+        the converge steps where each costs many, as at the tyre contact's low speeds).
+    grid_chunk : int, optional
+        Run the grid this many speeds at a time, slowest first, and stop after the chunk
+        in which every model exceeds the tolerance (None: the whole grid in one batch).
     """
-    names = tuple(dict.fromkeys(canonical_engine(e) for e in (engines or engine_names())))
+    if converge_from not in CONVERGE_FROM:
+        raise InputError(
+            f"converge_from = {converge_from!r} is not allowed: must be one of {CONVERGE_FROM}"
+        )
+    chosen = engine_names() if engines is None else engines
+    names = tuple(dict.fromkeys(canonical_engine(e) for e in chosen))
     names = (*names, DYNAMIC) if tyre is not None else names
+    if not names:
+        raise InputError("engines = () is not allowed without a tyre: nothing to sweep")
     jobs = jobs or os.cpu_count() or 1
     if not 1 <= jobs <= MAX_JOBS:
         raise InputError(f"jobs = {jobs!r} is not allowed: must be in [1, {MAX_JOBS}]")
@@ -703,6 +745,7 @@ def run_sweep(
         scenario, params, steering, physics_settings or PhysicsSettings(),
         build or VehicleBuild(), names, tyre, converge_steps,
         keep="decimated" if keep_runs else "none", on_row=on_row, progress=progress,
+        converge_from=converge_from, grid_chunk=grid_chunk,
     )  # fmt: skip
     with contextlib.ExitStack() as stack:
         if executor is None and jobs > 1:  # one job: every case in this process
@@ -725,8 +768,10 @@ class _Sweep:
 
     def __init__(
         self, scenario, params, steering, settings, build, names, tyre, converge_steps, *,
-        keep: str, on_row, progress: bool,
+        keep: str, on_row, progress: bool, converge_from: str = "grid",
+        grid_chunk: int | None = None,
     ) -> None:  # fmt: skip
+        self.converge_from, self.grid_chunk = converge_from, grid_chunk
         self.scenario, self.params, self.steering = scenario, params, steering
         self.settings, self.build, self.names, self.tyre = settings, build, names, tyre
         self.converge_steps = converge_steps
@@ -855,11 +900,28 @@ class _Sweep:
             pending = nxt
         return final
 
+    def grid(self, speeds, tolerance: float) -> dict:
+        """The grid's rows, {(model, speed): SweepRow}: in one batch, or with
+        ``grid_chunk`` in chunks of that many speeds in order of |V|, stopping after the
+        chunk in which every model has exceeded the tolerance (one direction of travel
+        only; the first crossing, which the bracket is, is the same either way)."""
+        chunk = self.grid_chunk
+        if not chunk or len({v > 0 for v in speeds}) > 1:
+            return self.run_batch([(e, v) for e in self.names for v in speeds], "grid")
+        order, rows = sorted(speeds, key=abs), {}
+        for i in range(0, len(order), chunk):
+            rows |= self.run_batch([(e, v) for e in self.names for v in order[i : i + chunk]],
+                                   "grid")  # fmt: skip
+            if all(any(r.exceeds(tolerance) for (m, _), r in rows.items() if m == e)
+                   for e in self.names):  # fmt: skip
+                break
+        return rows
+
     def limits(self, speeds, tolerance: float, refine: bool):
         """Each model's limit: the grid, then the searches (refinement at the default step
         and, with converge steps, on the step-converged figure with its four-level check).
         Returns ({model: LimitSpeed}, the grid ladder of speeds in order of |V|)."""
-        grid = self.run_batch([(e, v) for e in self.names for v in speeds], "grid")
+        grid = self.grid(speeds, tolerance)
         fwd = [v for v in speeds if v > 0]
         ladder = sorted(fwd or list(speeds), key=abs)
         brackets, searches = {}, {}
@@ -867,12 +929,21 @@ class _Sweep:
             brackets[e] = find_limit([r for r in grid.values() if r.engine == e], tolerance)
             if refine:
                 searches[("refinement", e)] = _refine_search(*brackets[e], tolerance)
-            if self.converge_steps and e != DYNAMIC:
+            if self.converge_steps and e != DYNAMIC and self.converge_from == "grid":
                 lo, hi = brackets[e]
                 searches[("converge", e)] = _converged_search(
                     lo.speed if lo else None, hi.speed if hi else None, ladder, tolerance, refine
                 )
         final = self._advance(searches)
+        if self.converge_steps and self.converge_from == "refined":
+            later = {}
+            for e in self.rigid:
+                lo, hi = final.get(("refinement", e), brackets[e])
+                lo_v, hi_v = (lo.speed if lo else None), (hi.speed if hi else None)
+                later[("converge", e)] = _converged_search(
+                    lo_v, hi_v, _fine_ladder(lo_v, hi_v, ladder), tolerance, refine
+                )
+            final |= self._advance(later)
         vmax = max(abs(v) for v in speeds)
         limits = {
             e: _limit_from(*final.get(("refinement", e), brackets[e]), tolerance, vmax, e)

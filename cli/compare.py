@@ -111,6 +111,8 @@ def run(a) -> int:
     from compare.comparison import compare_models
     from compare.provenance import write_json
 
+    options.resolve_contact(a)
+
     params = options.vehicle_params(a)
     gains = options.driver_gains(a, params)
     measured = None

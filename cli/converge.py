@@ -78,6 +78,7 @@ def run(a) -> int:
             f"--time-step {a.time_step:g} is not allowed with converge: the steps come from "
             "--steps (steps per second, time step 1/N)"
         )
+    options.resolve_contact(a)
     steps = checked_steps(a)
     params = options.vehicle_params(a)
     gains = options.driver_gains(a, params)

@@ -64,7 +64,8 @@ def run(a) -> int:
     tyre_options = ("cornering_stiffness", "tyre_fit", "tyre_engine", "tyre_preset")
     tyre_options += ("tyre_law", *options.BRUSH_OPTIONS)
     rigid = a.model in ENGINE_CHOICES
-    if a.contact is not None and not rigid:
+    options.resolve_contact(a, rigid)
+    if a.contact_given and not rigid:
         raise UserError(
             f"--contact applies to the rigid-body models ({', '.join(ENGINE_CHOICES[:2])}) "
             f"only, not --model {a.model}"

@@ -4,6 +4,8 @@ limit speed (the main job)."""
 from __future__ import annotations
 
 import argparse
+import dataclasses
+import os
 from pathlib import Path
 
 from campaigns import options
@@ -106,6 +108,12 @@ def add_parser(sub) -> argparse.ArgumentParser:
         "damping ratio kept, steering motor force x1/3 and x3), which the limit lines report "
         "as 'settings a-b m/s'",
     )
+    p.add_argument(
+        "--quick",
+        action="store_true",
+        help="the tyre section alone, its engines at the default step only (no step "
+        "convergence); the dynamic model's band as without it; no engine-contact section",
+    )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     options.add_scenario(p, speed_option=False)
     options.add_vehicle(p)
@@ -154,74 +162,210 @@ def setup(a):
     )
 
 
+#: The head of the engine-contact section's limit lines.
+ENGINE_CONTACT = "engine contact, not a tyre"
+
+
+def sections(a) -> tuple[bool, bool]:
+    """(tyre, engine): which sections the options ask for. No ``--contact``: both (the
+    main job), ``--quick`` the tyre section alone; ``--contact tyre`` or ``engine``: that
+    one."""
+    if a.quick and a.contact == "engine":
+        raise UserError(
+            "--quick is not allowed with --contact engine: it is the tyre section alone "
+            "(give one or the other)"
+        )
+    if a.contact is None:
+        return True, not a.quick
+    return a.contact == "tyre", a.contact == "engine"
+
+
+def tyre_setup(a, s):
+    """The tyre section's inputs: its preset, the engines' settings with the tyre contact
+    and the dynamic model's brush law at the preset's (k, mu); UserError for an option
+    that has no place in it."""
+    from physics.dynamic import BrushTyre
+    from physics.tyre_presets import DEFAULT_PRESET, tyre_preset_spec
+
+    for opt in ("cornering_stiffness", "tyre_fit", "tyre_engine", "cornering_coefficient"):
+        if getattr(a, opt, None) is not None:
+            raise UserError(
+                f"--{opt.replace('_', '-')} is not allowed in the sweep's tyre section: its "
+                "band is a tyre preset's source range (give --tyre-preset, or --contact engine)"
+            )
+    if getattr(a, "tyre_law", None) == "linear":
+        raise UserError(
+            "--tyre-law linear is not allowed in the sweep's tyre section: the engines' tyre "
+            "is the brush law (give --tyre-law brush or none)"
+        )
+    t = argparse.Namespace(**vars(a))
+    t.contact, t.friction = "tyre", None  # --friction is the engine section's
+    preset = tyre_preset_spec(a.tyre_preset or DEFAULT_PRESET)
+    settings = options.physics_settings(t)
+    law = options.tyre_law(t, s.params, s.build, True)
+    if not isinstance(law, BrushTyre):  # the options above rule a linear law out
+        raise UserError("the sweep's tyre section needs the brush law (--tyre-law brush)")
+    return preset, settings, law
+
+
+def engine_namespace(a) -> argparse.Namespace:
+    """The options of the engine-contact section: ``a``'s with the engines' own contact
+    and without the tyre's options (the tyre section's)."""
+    t = argparse.Namespace(**vars(a))
+    t.contact = "engine"
+    for opt in (*options.CONTACT_OPTIONS, *options.SHARED_TYRE_OPTIONS, "tyre_law"):
+        if hasattr(t, opt):
+            setattr(t, opt, None)
+    return t
+
+
 def run(a) -> int:
     from campaigns import sweep as sw
     from compare.provenance import write_json
 
-    s = setup(a)
+    tyre_on, engine_on = sections(a)
+    if a.plot and not engine_on:
+        raise UserError(
+            f"--plot {a.plot} needs the engine-contact section (the plot is its deviation "
+            "against speed): not with --contact tyre or --quick"
+        )
+    s = setup(engine_namespace(a) if engine_on else a)
+    tyre_in = tyre_setup(a, s) if tyre_on else None
     make_output_dirs(a, "json", "csv", "rrd", "plot")
     out_json = Path(a.json) if a.json else None
     done: list = []
     csv_log = sw.CsvLog(a.csv) if a.csv else None
+    header = s.header() | {"sections": {"tyre": tyre_on, "engine_contact": engine_on}}
     if out_json:
-        write_json(out_json, s.header() | {"complete": False, "runs": []})
+        write_json(out_json, header | {"complete": False, "runs": []})
 
-    def on_row(row):  # each row is appended to the CSV as it completes
+    def on_row(row, section=""):  # each row is appended to the CSV as it completes
+        row = dataclasses.replace(row, kind=f"{section}{row.kind}")
         done.append(row)
         if csv_log:
             csv_log.append(row)
 
+    answer = res = None
     try:
-        res = sw.run_sweep(
-            s.speeds, s.scenario, s.params, s.steering, s.settings, s.build,
-            engines=s.engines,
-            tyre=options.tyre_law(a, s.params, s.build, a.contact == "tyre"),
-            tolerance=s.tolerance,
-            jobs=a.jobs,
-            on_row=on_row,
-            progress=not a.no_progress,
-            keep_runs=bool(a.rrd),
-            converge_steps=s.converge_steps,
-            settings_spread=not a.no_settings_spread,
-        )  # fmt: skip
+        if tyre_on:
+            answer = run_tyre_section(a, s, tyre_in, lambda r: on_row(r, "tyre "))
+        if engine_on:
+            res = sw.run_sweep(
+                s.speeds, s.scenario, s.params, s.steering, s.settings, s.build,
+                engines=s.engines,
+                tolerance=s.tolerance,
+                jobs=a.jobs,
+                on_row=on_row,
+                progress=not a.no_progress,
+                keep_runs=bool(a.rrd),
+                converge_steps=s.converge_steps,
+                settings_spread=not a.no_settings_spread,
+            )  # fmt: skip
+            res.limits = {
+                e: dataclasses.replace(lim, contact=ENGINE_CONTACT)
+                for e, lim in res.limits.items()
+            }
     except KeyboardInterrupt:
         if out_json:  # the finished rows, marked incomplete; the CSV has them too
             runs = [r.to_dict() for r in done]
-            write_json(out_json, s.header() | {"complete": False, "runs": runs})
+            write_json(out_json, header | {"complete": False, "runs": runs})
         raise
     finally:
         if csv_log:
             csv_log.close()
-    for line in s.lines() + res.report_lines(s.tolerance, bool(s.converge_steps)):
+    for line in report(a, s, tyre_in, answer, res):
         print(line)
     if out_json:
-        write_json(out_json, res.to_json(s.header()))
+        record = res.to_json(header) if res is not None else header | {"complete": True}
+        if answer is not None:
+            record["tyre"] = answer.to_dict()
+            record["tyre_runs"] = [r.to_dict() for r in done if r.kind.startswith("tyre ")]
+        write_json(out_json, record)
         print(f"wrote {out_json}")
     if a.csv:
         print(f"wrote {a.csv}")
-    write_pictures(a, s, res)
+    write_pictures(a, s, res, answer)
     return 0
 
 
-def write_pictures(a, s, res) -> None:
-    """The Rerun recording (``--rrd``) and the plot (``--plot``), where asked for."""
+def run_tyre_section(a, s, tyre_in, on_row):
+    """The tyre section (:func:`campaigns.tyre_limit.tyre_limits`) from the options."""
+    from campaigns.tyre_limit import tyre_limits
+    from study.executors import open_executor
+
+    preset, settings, law = tyre_in
+    jobs = a.jobs or os.cpu_count() or 1
+    steps = None if a.quick else s.converge_steps
+    with open_executor(jobs) as (executor, _):
+        return tyre_limits(
+            s.scenario, s.params, s.steering, settings, s.build, law, preset,
+            engines=s.engines, tolerance=s.tolerance, converge_steps=steps,
+            progress=not a.no_progress, keep_runs=bool(a.rrd),
+            vehicle=a.vehicle or "table3", executor=executor, on_row=on_row,
+            speeds=s.speeds,
+        )  # fmt: skip
+
+
+def report(a, s, tyre_in, answer, res) -> list[str]:
+    """What the sweep prints: the set-up, then each section's tables and limit lines, then
+    the closing line."""
+    from campaigns.sweep import convergence_table, table
+
+    out = s.lines()
+    if answer is not None:
+        preset, settings, law = tyre_in
+        out += [
+            f"Real tyre: {preset.name}, k = {preset.k:.4g} 1/rad, mu = {preset.mu:g} "
+            f"({preset.source}); band k = {preset.band[0].k:.4g}-{preset.band[1].k:.4g} "
+            "1/rad",
+            f"  dynamic: {law.source}",
+            f"  engines: {settings.rig.tyre.line()}",
+        ]
+        mid = answer.results["dynamic mid"]
+        rows = mid.at_default_step
+        eng = answer.results.get("engines")
+        if eng is not None:
+            rows = rows + eng.at_default_step
+        out.append(table(rows))
+        if eng is not None and eng.convergence:
+            out.append(convergence_table(eng, s.tolerance))
+        out += answer.lines()
+        if a.quick:
+            out.append("  (--quick: the engines at the default step only, no engine section)")
+    if res is not None:
+        out.append("Engine contact (each engine's own wheel-ground contact, not a tyre):")
+        out += res.report_lines(s.tolerance, bool(s.converge_steps))
+    if answer is not None:
+        out.append(answer.closing_line())
+    return out
+
+
+def write_pictures(a, s, res, answer=None) -> None:
+    """The Rerun recording (``--rrd``: the engine section's runs and every model's run at
+    its tyre limit) and the plot (``--plot``, the engine section), where asked for."""
     if a.rrd:
         from campaigns.sweep import table
         from compare.rerun_log import log_sweep
 
+        runs = dict(res.runs) if res is not None else {}
+        lines = [] if res is None else res.lines()
+        body = "" if res is None else table(res.at_default_step)
+        if answer is not None:
+            for name, m in answer.limits.items():
+                if m.run is not None:
+                    runs[(f"{name}_tyre_limit", abs(m.limit.speed))] = m.run
+            lines = answer.lines() + lines + [answer.closing_line()]
         md = summary_markdown(
-            "trailer-xval sweep",
-            s.params,
-            s.gains,
-            s.scenario,
-            s.settings.to_record(),
-            table(res.at_default_step) + "\n" + "\n".join(res.lines()),
-        )
-        exact = res.exact.get(1.0) or next(iter(res.exact.values()))
+            "trailer-xval sweep", s.params, s.gains, s.scenario, s.settings.to_record(),
+            body + "\n" + "\n".join(lines),
+        )  # fmt: skip
+        from study.runner import exact_reference
+
+        exact = exact_reference(dataclasses.replace(s.scenario, speed=1.0), s.params, s.steering)
         log_sweep(
             a.rrd,
             exact,
-            res.runs,
+            runs,
             recording_id=recording_id("sweep", s.scenario, s.settings),
             summary_markdown=md,
         )

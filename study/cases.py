@@ -93,6 +93,9 @@ class Case:
     tag : dict
         Labels that travel with the case and its result (for example the sweep's
         ``kind``); part of the key, like every other field.
+    rtol : float or None
+        The dynamic model's integrator tolerance (None: :data:`physics.dynamic.RTOL`); a
+        tighter one measures the tolerance's effect on a figure. Only for ``"dynamic"``.
     """
 
     model: str
@@ -104,6 +107,7 @@ class Case:
     keep: str = "none"
     tag: tuple[tuple[str, Any], ...] = ()
     tyre: TyreLaw | BrushTyre | None = None
+    rtol: float | None = None
 
     def __post_init__(self) -> None:
         allowed = (*KINEMATIC_MODELS, DYNAMIC_MODEL, *engine_names())
@@ -118,6 +122,11 @@ class Case:
             raise InputError(
                 f"tyre = {self.tyre!r} is not allowed for model {self.model!r}: the dynamic "
                 "model needs a tyre law, and no other model takes one"
+            )
+        if self.rtol is not None and (self.model != DYNAMIC_MODEL or not 0 < self.rtol < 1):
+            raise InputError(
+                f"rtol = {self.rtol!r} is not allowed for model {self.model!r}: the dynamic "
+                "model's integrator tolerance, in (0, 1), and only there"
             )
         if self.tyre is not None and not isinstance(self.tyre, TyreLaw | BrushTyre):
             raise ValueError(
@@ -151,6 +160,8 @@ class Case:
             d["tyre"] = self.tyre.to_dict()
             d["build"] = self.build.to_dict()  # the masses and inertias
             d["start"] = self.settings.rig.start
+            if self.rtol is not None:  # absent at the default, so that keys stay the same
+                d["rtol"] = self.rtol
         return d
 
     def canonical_json(self) -> str:

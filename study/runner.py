@@ -82,9 +82,10 @@ def _simulate(case: Case) -> Trajectory:
         return exact_reference(case.scenario, case.params, case.steering)
     if case.model == DYNAMIC_MODEL:
         mass = case.build.mass_properties(case.params)
+        tol = {} if case.rtol is None else {"rtol": case.rtol}
         return simulate_dynamic(
             case.scenario, case.params, case.steering, mass, case.tyre,
-            start=case.settings.rig.start,
+            start=case.settings.rig.start, **tol,
         )  # fmt: skip
     from physics.loop import simulate_rigid
 

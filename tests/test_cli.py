@@ -271,6 +271,8 @@ def test_simulate_physics_csv_adds_the_diagnostics(tmp_path, capsys):
             "simulate",
             "--model",
             "physics",
+            "--contact",
+            "engine",
             "--speed",
             "2",
             "--distance",

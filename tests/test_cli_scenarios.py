@@ -112,7 +112,18 @@ def test_compare_on_a_path_runs_exact_and_every_engine(tmp_path, capsys) -> None
     # engine, and whether each run completed (B within 5 cm of the path at the end).
     js = tmp_path / "c.json"
     code, out, err = run(
-        ["compare", "--scenario", "headland-turn", "--speed", "2", "--json", str(js)], capsys
+        [
+            "compare",
+            "--contact",
+            "engine",
+            "--scenario",
+            "headland-turn",
+            "--speed",
+            "2",
+            "--json",
+            str(js),
+        ],
+        capsys,
     )
     assert code == 0, err
     assert "headland-turn R = 6 m left, legs 30 m" in out and "linear" not in out

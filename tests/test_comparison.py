@@ -95,7 +95,9 @@ def test_angle_differences_are_small_but_measured(default_comparison):
 
 def test_compare_cli_prints_the_table_and_writes_json(tmp_path, capsys):
     out = tmp_path / "c.json"
-    code = main(["compare", "--speed", "2", "--distance", "15", "--json", str(out)])
+    code = main(
+        ["compare", "--contact", "engine", "--speed", "2", "--distance", "15", "--json", str(out)]
+    )
     assert code == 0
     stdout = capsys.readouterr().out
     for label in ("linear/exact", "exact/pybullet", "exact/mujoco", "pybullet/mujoco"):

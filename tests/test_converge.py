@@ -17,7 +17,18 @@ from study.verification import richardson
 
 POINTS = ("A", "B", "D")
 # 5 m at 4 m/s: 1.25 s simulated, about 0.3 s for the three steps.
-SHORT = ["--model", "pybullet", "--speed", "4", "--distance", "5", "--jobs", "1"]
+SHORT = [
+    "--model",
+    "pybullet",
+    "--contact",
+    "engine",
+    "--speed",
+    "4",
+    "--distance",
+    "5",
+    "--jobs",
+    "1",
+]
 
 
 def run(argv, capsys):

@@ -89,8 +89,8 @@ def test_corrupt_rows_one_line_and_no_output(tmp_path, capsys, rows, header, exp
     f = tmp_path / "bad.csv"
     _write(f, rows, header or ["t", "x_B", "y_B"])
     out = tmp_path / "out"
-    code = main(["compare", "--measured", str(f), "--json", str(out / "c.json"),
-                 "--rrd", str(out / "c.rrd")])  # fmt: skip
+    code = main(["compare", "--contact", "engine", "--measured", str(f), "--json",
+                 str(out / "c.json"), "--rrd", str(out / "c.rrd")])  # fmt: skip
     err = capsys.readouterr().err
     assert code == 2
     assert len(err.strip().splitlines()) == 1, err
@@ -140,7 +140,15 @@ def test_cli_compare_measured_table_json_and_recording(tmp_path, capsys) -> None
     # is checked is the measured file's route through the command (a pair for every model,
     # the JSON, the recording), not the rigid bodies' own figures (tests/test_comparison.py).
     # Each model still has to finish its run (at 1/100 s MuJoCo lifts a wheel).
-    argv = ["compare", "--measured", str(example), "--time-step", repr(1 / 120)]
+    argv = [
+        "compare",
+        "--contact",
+        "engine",
+        "--measured",
+        str(example),
+        "--time-step",
+        repr(1 / 120),
+    ]
     assert main([*argv, "--json", str(j), "--rrd", str(r)]) == 0
     out = capsys.readouterr().out
     assert "models at 0.22 m/s (the file's mean)" in out

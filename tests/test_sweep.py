@@ -73,6 +73,8 @@ def sweep_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("sweep")
     argv = [
         "sweep",
+        "--contact",
+        "engine",
         "--speeds",
         "1",
         "3",
@@ -155,6 +157,8 @@ def test_a_run_forced_to_fail_is_a_status_row(tmp_path, capsys):
     code = main(
         [
             "sweep",
+            "--contact",
+            "engine",
             "--speeds",
             "-0.5",
             "--open-loop-steer",
@@ -183,8 +187,8 @@ def test_a_run_forced_to_fail_is_a_status_row(tmp_path, capsys):
         ("mujoco", "jackknife"), ("pybullet", "jackknife"),
     ]  # fmt: skip
     assert "jackknife" in out
-    assert "limit speed (pybullet): below 0.50 m/s" in out
-    assert "limit speed (mujoco): below 0.50 m/s" in out  # both engines by default
+    assert "limit speed (pybullet, engine contact, not a tyre): below 0.50 m/s" in out
+    assert "limit speed (mujoco, engine contact, not a tyre): below 0.50 m/s" in out
 
 
 def test_an_interrupted_sweep_keeps_the_finished_rows(tmp_path, monkeypatch, capsys):
@@ -203,6 +207,8 @@ def test_an_interrupted_sweep_keeps_the_finished_rows(tmp_path, monkeypatch, cap
     code = main(
         [
             "sweep",
+            "--contact",
+            "engine",
             "--speeds",
             "2",
             "4",
@@ -444,7 +450,8 @@ def converged_run(tmp_path_factory):
     check reports the limit not step-converged.
     """
     d = tmp_path_factory.mktemp("converged")
-    argv = "sweep --speeds 1 4 6 8 --tolerance 0.006 --distance 5 --jobs 2 --models pybullet"
+    argv = "sweep --contact engine --speeds 1 4 6 8 --tolerance 0.006 --distance 5 --jobs 2"
+    argv += " --models pybullet"
     argv = [*argv.split(), "--no-progress", "--no-settings-spread", "--json", str(d / "s.json")]
     argv += ["--csv", "", "--rrd", ""]
     out = io.StringIO()
@@ -487,7 +494,8 @@ def test_the_converged_limit_moves_out_of_the_first_bracket(converged_run):
         assert second["verdict"] == "monotone" and 1.5 < second["observed_order"] < 2.3
     assert lim["line"] in out
     assert re.search(
-        r"limit speed \(pybullet\): \d\.\d\d m/s \(tolerance 0\.006 m, between \d\.\d\d and "
+        r"limit speed \(pybullet, engine contact, not a tyre\): \d\.\d\d m/s \(tolerance "
+        r"0\.006 m, between \d\.\d\d and "
         r"\d\.\d\d m/s, not step-converged \(triples disagree at A: 240/480/960 diverging "
         r"\(R = 1\.\d+\), 480/960/1920 p = 1\.\d\d\), 4\.\d\d m/s at the default 240 steps per "
         r"s, peak a_y \d\.\d{3} mu g, peak slip \d+\.\d\d deg\)$",
