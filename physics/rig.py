@@ -164,6 +164,12 @@ class VehicleBuild:
         Trailer COM above the hitch height, m.
     trailer_size : tuple of float
         Trailer box, length x width x height, m (inertia and collision, as for the tractor).
+    tractor_inertia, trailer_inertia : tuple of float or None
+        Principal moments of inertia of the chassis (tractor) and of the trailer body about
+        their centres of mass, (roll, pitch, yaw), kg m^2, where a source gives them; None
+        (the default): the uniform box's of :attr:`tractor_size` / :attr:`trailer_size`.
+        The box stays the collision and visual shape either way
+        (:attr:`tractor_moments`, :attr:`trailer_moments`).
     rear_wheel_radius, front_wheel_radius, trailer_wheel_radius : float
         Wheel radii, m.
     rear_wheel_width, front_wheel_width, trailer_wheel_width : float
@@ -214,6 +220,8 @@ class VehicleBuild:
     trailer_com_x: float = 0.2
     trailer_com_z: float = 0.1
     trailer_size: tuple[float, float, float] = (2.0, 1.2, 0.5)
+    tractor_inertia: tuple[float, float, float] | None = None
+    trailer_inertia: tuple[float, float, float] | None = None
     rear_wheel_radius: float = 0.45
     front_wheel_radius: float = 0.30
     trailer_wheel_radius: float = 0.30
@@ -277,6 +285,14 @@ class VehicleBuild:
                 )
             for i, v in enumerate(size):
                 check_range(f"{name}[{i}]", v, 0.0, 100.0, lo_open=True)
+        for name in ("tractor_inertia", "trailer_inertia"):
+            moments = getattr(self, name)
+            if moments is None:
+                continue
+            if len(moments) != 3:
+                raise InputError(f"{name} = {moments!r} is not allowed: must be (roll, pitch, yaw)")
+            for i, v in enumerate(moments):
+                check_range(f"{name}[{i}]", v, 0.0, 1e9, lo_open=True)
         check_range("steer_limit", self.steer_limit, 0.0, math.pi / 2, lo_open=True, hi_open=True)
         check_range("hitch_limit", self.hitch_limit, 0.0, math.pi, lo_open=True)
         m_t = self.trailer_mass  # the yoke's mass is taken from the trailer body's
@@ -305,6 +321,22 @@ class VehicleBuild:
         )
 
     @property
+    def tractor_moments(self) -> tuple[float, float, float]:
+        """Principal moments of the chassis about its centre of mass, kg m^2:
+        :attr:`tractor_inertia`, else the uniform box's."""
+        if self.tractor_inertia is not None:
+            return tuple(self.tractor_inertia)
+        return _box_moments(self.tractor_mass, *self.tractor_size)
+
+    @property
+    def trailer_moments(self) -> tuple[float, float, float]:
+        """Principal moments of the URDF's trailer link (the body without the hitch yoke)
+        about its centre of mass, kg m^2: :attr:`trailer_inertia`, else the uniform box's."""
+        if self.trailer_inertia is not None:
+            return tuple(self.trailer_inertia)
+        return _box_moments(self.trailer_mass - self.hitch_yoke_mass, *self.trailer_size)
+
+    @property
     def total_mass(self) -> float:
         """Whole combination, kg."""
         return self.tractor_total_mass + self.trailer_total_mass
@@ -325,16 +357,15 @@ class VehicleBuild:
         """Masses, centres of mass and yaw inertias of the URDF's two bodies (wheels and
         knuckles included), for the dynamic model: the same build as the URDF.
 
-        Yaw inertias are about each body's centre of mass: the chassis box's
-        ``m (L^2 + W^2) / 12``, each wheel's ``m (3 r^2 + w^2) / 12`` about its vertical
+        Yaw inertias are about each body's centre of mass: the chassis's
+        (:attr:`tractor_moments`: the box's ``m (L^2 + W^2) / 12`` unless the source gives
+        it), each wheel's ``m (3 r^2 + w^2) / 12`` about its vertical
         axis, each knuckle's inertia and the hitch yoke's (at C, with the trailer), moved to
         the centre of mass by parallel axes.
         """
         l1, l2 = params.l1, params.l2
         # Tractor parts in its frame (origin B): (mass, x, y, own yaw inertia).
-        tl, tw, _ = self.tractor_size
-        parts = [(self.tractor_mass, self.tractor_com_x, 0.0,
-                  self.tractor_mass * (tl * tl + tw * tw) / 12)]  # fmt: skip
+        parts = [(self.tractor_mass, self.tractor_com_x, 0.0, self.tractor_moments[2])]
         for sign in (1.0, -1.0):
             fw = self.front_wheel_mass
             rw = self.rear_wheel_mass
@@ -357,9 +388,8 @@ class VehicleBuild:
             )
         m1, x1, i1 = _composite(parts)
         # Trailer parts in its frame (origin C).
-        al, aw, _ = self.trailer_size
         body = self.trailer_mass - self.hitch_yoke_mass  # the URDF's trailer link
-        parts = [(body, -l2 + self.trailer_com_x, 0.0, body * (al * al + aw * aw) / 12),
+        parts = [(body, -l2 + self.trailer_com_x, 0.0, self.trailer_moments[2]),
                  (self.hitch_yoke_mass, 0.0, 0.0, self.hitch_yoke_inertia)]  # fmt: skip
         for sign in (1.0, -1.0):
             m = self.trailer_wheel_mass
@@ -373,6 +403,11 @@ class VehicleBuild:
             )
         m2, x2, i2 = _composite(parts)
         return MassProperties(m1, x1, i1, m2, -x2, i2)
+
+
+def _box_moments(m: float, a: float, b: float, c: float) -> tuple[float, float, float]:
+    """Principal moments of a uniform box a x b x c (along x, y, z) of mass m, kg m^2."""
+    return (m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12)
 
 
 def _disc_yaw(m: float, r: float, w: float) -> float:

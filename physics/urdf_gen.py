@@ -9,9 +9,10 @@ Frames (URDF, all right-handed, x forward, y left, z up)
   (revolute about z).
 * ``front_left_wheel`` ... ``trailer_right_wheel``: origins at the wheel centres; spin
   joints (continuous about y, positive = rolling forward).
-* ``hitch_yoke``: origin at C, ``h`` behind B at ``hitch_height``; joint ``hitch``
-  (revolute about z, the joint angle is beta). A light link (no geometry) between the
-  hitch's two joints.
+* ``hitch_yoke``: origin at C, ``h`` behind B at ``hitch_height`` (ahead of B when
+  h < 0: a fifth wheel ahead of the drive axle, as the Kraz's); joint ``hitch`` (revolute
+  about z, the joint angle is beta). A light link (no geometry) between the hitch's two
+  joints.
 * ``trailer``: origin at C; joint ``hitch_pitch`` (revolute about the yoke's y, free), so
   that the hitch passes no pitch moment and each body stands on its own axles and the
   hitch: the loads are the two bodies' moment balances, not the contacts' choice. D, the
@@ -20,6 +21,14 @@ Frames (URDF, all right-handed, x forward, y left, z up)
 Every inertial frame has no rotation, and wheel and knuckle inertials sit at the link
 origin, so the link COM velocity that PyBullet reports is the wheel-centre velocity.
 Wheel collisions are spheres (see ``docs/pybullet.md``), visuals cylinders.
+
+Collisions between the vehicle's own links are filtered by both engines, so the trailer's
+box may overlap the tractor's box and wheels in plan and in height (it does with h < 0):
+PyBullet's ``loadURDF`` is called without ``URDF_USE_SELF_COLLISION``, so no link of the
+vehicle collides with another (:mod:`physics.pybullet_world`); MuJoCo's geoms other than
+the wheels have ``contype = conaffinity = 0`` and the wheels touch the floor only
+(:mod:`physics.mujoco_world`), so only the wheels touch its floor. PyBullet's ground
+would also hold up a box that reached it; no build's box does.
 """
 
 from __future__ import annotations
@@ -27,7 +36,6 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
-from kinematic.errors import InputError
 from kinematic.params import VehicleParams
 from physics.rig import JOINT_NAMES, LINK_NAMES, WHEELS, VehicleBuild
 
@@ -56,11 +64,6 @@ def _v(*xs: float) -> str:
     return " ".join(_f(x) for x in xs)
 
 
-def _box_inertia(m: float, a: float, b: float, c: float) -> tuple[float, float, float]:
-    """Principal moments of a uniform box a x b x c (along x, y, z) of mass m, kg m^2."""
-    return (m * (b * b + c * c) / 12, m * (a * a + c * c) / 12, m * (a * a + b * b) / 12)
-
-
 def _wheel_inertia(m: float, r: float, w: float) -> tuple[float, float, float]:
     """Principal moments of a uniform disc of radius r, width w, axis y, kg m^2."""
     side = m * (3 * r * r + w * w) / 12
@@ -79,10 +82,18 @@ def _inertial(m: float, xyz: tuple[float, float, float], moments: tuple[float, .
     )
 
 
-def _box_link(name: str, m: float, com: tuple[float, float, float], size: tuple[float, ...]) -> str:
+def _box_link(
+    name: str,
+    m: float,
+    com: tuple[float, float, float],
+    size: tuple[float, ...],
+    moments: tuple[float, float, float],
+) -> str:
+    """A body: its inertial at ``com`` (``moments`` about it), and the box ``size`` centred
+    there as its visual and collision shape."""
     geom = f'<box size="{_v(*size)}"/>'
     return (
-        f'  <link name="{name}">\n' + _inertial(m, com, _box_inertia(m, *size)) + "    <visual>\n"
+        f'  <link name="{name}">\n' + _inertial(m, com, moments) + "    <visual>\n"
         f'      <origin xyz="{_v(*com)}" rpy="0 0 0"/>\n'
         f"      <geometry>{geom}</geometry>\n"
         '      <material name="body"/>\n'
@@ -175,12 +186,6 @@ def generate_urdf(
     str
         URDF XML.
     """
-    if params.h < 0.0:  # the trailer's link and the hitch joint are built behind B
-        raise InputError(
-            f"h = {params.h!r} is not allowed for the rigid bodies: their URDF needs the "
-            "hitch at or behind the rear axle, h >= 0 m (h < 0 runs on the kinematic and "
-            "dynamic models)"
-        )
     b = build
     l1, h, l2 = params.l1, params.h, params.l2  # Table 3
     rr, rf, rt = b.rear_wheel_radius, b.front_wheel_radius, b.trailer_wheel_radius
@@ -201,7 +206,11 @@ def generate_urdf(
     parts = [header]
     parts.append(
         _box_link(
-            "tractor", b.tractor_mass, (b.tractor_com_x, 0.0, b.tractor_com_z), b.tractor_size
+            "tractor",
+            b.tractor_mass,
+            (b.tractor_com_x, 0.0, b.tractor_com_z),
+            b.tractor_size,
+            b.tractor_moments,
         )
     )
     steer = (-b.steer_limit, b.steer_limit, b.steer_effort, b.steer_velocity)
@@ -264,6 +273,7 @@ def generate_urdf(
             b.trailer_mass - b.hitch_yoke_mass,  # the yoke is part of the trailer's mass
             (-l2 + b.trailer_com_x, 0.0, b.trailer_com_z),
             b.trailer_size,
+            b.trailer_moments,
         )
     )
     parts.append(

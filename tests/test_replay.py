@@ -240,12 +240,11 @@ def test_reports_are_the_same_samples(short_log):
     assert np.array_equal(tr["t"], log.t[split:])
 
 
-def test_a_fifth_wheel_ahead_is_refused_by_the_engines_in_one_line(capsys):
-    # h < 0 runs on the kinematic and dynamic models; compare also runs both engines.
-    code, _, err = _run(["compare", "--hitch", "-0.2", "--distance", "2", "--speed", "1"], capsys)
-    assert code == 2
-    assert "h = -0.2 is not allowed for the rigid bodies" in err
-    assert err.count("\n") == 1
+def test_a_fifth_wheel_ahead_runs_on_the_engines_too(capsys):
+    # h < 0 runs on every model: compare also runs both engines (C ahead of B in the URDF).
+    code, out, err = _run(["compare", "--hitch", "-0.2", "--distance", "2", "--speed", "1"], capsys)
+    assert code == 0, err
+    assert "pybullet" in out and "mujoco" in out
 
 
 def test_a_steady_turn_cannot_separate_l2_and_h(tmp_path):

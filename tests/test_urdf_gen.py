@@ -188,10 +188,31 @@ def test_the_hitch_is_free_in_yaw_and_pitch_through_a_light_yoke() -> None:
     assert build.trailer_total_mass == 600.0 and build.total_mass == 1820.0
 
 
-def test_hitch_ahead_of_the_rear_axle_is_refused_in_one_line() -> None:
-    # h < 0 (issue 26) is for the exact and dynamic models; the URDF builds C behind B.
+def test_a_fifth_wheel_ahead_of_the_rear_axle_puts_c_ahead_of_b() -> None:
+    # h < 0: the hitch (yaw and pitch joints through the yoke) at C = (-h, 0) in B's frame,
+    # the trailer's axle l2 behind C; everything else as with h > 0.
     from physics.urdf_gen import generate_urdf
 
-    with pytest.raises(ValueError, match=r"^h = -0.3 is not allowed for the rigid bodies") as e:
-        generate_urdf(VehicleParams(h=-0.3))
-    assert "\n" not in str(e.value)
+    build = VehicleBuild()
+    root = ET.fromstring(generate_urdf(VehicleParams(h=-0.3), build))
+    joints = {j.get("name"): j for j in root.iter("joint")}
+    hitch = [float(v) for v in joints["hitch"].find("origin").get("xyz").split()]
+    assert hitch == pytest.approx([0.3, 0.0, build.hitch_height - build.rear_wheel_radius])
+    spin = [float(v) for v in joints["trailer_left_spin"].find("origin").get("xyz").split()]
+    assert spin[0] == pytest.approx(-1.6)  # D, l2 behind C
+    assert joints["hitch_pitch"].find("origin").get("xyz") == "0.0 0.0 0.0"
+
+
+def test_a_source_s_chassis_inertia_replaces_the_box_s_and_the_box_stays() -> None:
+    from physics.urdf_gen import generate_urdf
+
+    build = VehicleBuild(tractor_inertia=(3441.0, 28485.0, 29395.0))
+    links = {lk.get("name"): lk for lk in ET.fromstring(generate_urdf(build=build)).iter("link")}
+    inertia = links["tractor"].find("inertial/inertia")
+    assert [float(inertia.get(k)) for k in ("ixx", "iyy", "izz")] == [3441.0, 28485.0, 29395.0]
+    assert links["tractor"].find("collision/geometry/box").get("size") == "2.2 1.0 0.6"
+    # the trailer keeps the box's: (570 - 0.1) kg x (1.2^2 + 0.5^2) / 12 about x
+    assert build.trailer_moments[0] == pytest.approx(569.9 * (1.44 + 0.25) / 12, rel=1e-12)
+    assert build.mass_properties(VehicleParams()).tractor_yaw_inertia > 29395.0
+    with pytest.raises(ValueError, match=r"tractor_inertia = \(1.0, 2.0\) is not allowed"):
+        VehicleBuild(tractor_inertia=(1.0, 2.0))
