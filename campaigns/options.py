@@ -55,6 +55,7 @@ __all__ = [
     "positive_float",
     "positive_int",
     "relaxation_length",
+    "scaled_settings",
     "scenario",
     "steering",
     "tyre_contact",
@@ -807,12 +808,16 @@ def given(a, fields: dict[str, tuple[str, object]]) -> dict[str, object]:
 
 
 def physics_settings(a):
+    """The rigid bodies' settings: the options given, else the defaults scaled with the
+    vehicle preset's build (:mod:`physics.scaling`; exactly the defaults for table3, and
+    for a mass given on the command line, which varies the one vehicle)."""
     from physics.settings import PhysicsSettings
 
     same = float
     tyre = tyre_contact(a)
     extra = {} if tyre is None else {"tyre": tyre}
-    return PhysicsSettings.from_options(**extra, **given(a, {
+    extra |= scaled_settings(a)
+    return PhysicsSettings.from_options(**extra | given(a, {
         "time_step": ("time_step", same),
         "friction": ("friction", same),
         "steer_rate": ("steer_rate", math.radians),  # deg/s on the command line
@@ -826,6 +831,20 @@ def physics_settings(a):
         "iterations": ("iterations", int),
         "steer_kp": ("steer_kp", same),
     }))  # fmt: skip
+
+
+def scaled_settings(a) -> dict[str, float]:
+    """The engine settings :func:`physics.scaling.engine_settings` gives the vehicle
+    preset's build (none for a preset without one)."""
+    from physics.rig import VehicleBuild
+    from physics.scaling import engine_settings
+    from physics.vehicle_presets import vehicle_preset
+
+    name = getattr(a, "vehicle", None)
+    preset = None if name is None else vehicle_preset(name)
+    if preset is not None and preset.build is None:
+        return {}
+    return engine_settings(VehicleBuild(**(preset.build if preset else {})))
 
 
 def vehicle_build(a):

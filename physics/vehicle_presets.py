@@ -109,6 +109,17 @@ def _composite(parts: tuple[Part, ...]) -> tuple[float, float, float]:
     return m, x, izz
 
 
+def _sum_parts(
+    tractor: tuple[Part, ...], trailer: tuple[Part, ...], frames: tuple[float, float]
+) -> MassProperties:
+    """The two bodies of the parts: B at ``frames[0]`` in the tractor's frame, C at
+    ``frames[1]`` in the trailer's."""
+    b, c = frames
+    m1, x1, i1 = _composite(tractor)
+    m2, x2, i2 = _composite(trailer)
+    return MassProperties(m1, x1 - b, i1, m2, c - x2, i2)
+
+
 @dataclass(frozen=True)
 class DynamicBuild:
     """What the dynamic model takes of a preset whose source lists its parts but no chassis
@@ -216,14 +227,12 @@ class VehiclePreset:
 
     @property
     def models(self) -> tuple[str, ...]:
-        """The models the preset runs on: every model with a build, else the kinematic ones
-        (and the rigid bodies refuse h < 0 until they carry a fifth wheel ahead of B)."""
+        """The models the preset runs on: every model with a build (h < 0 included), else
+        the kinematic ones and, with parts, the dynamic model."""
         if self.build is None:
             if self.dynamic_build() is not None:
                 return (*KINEMATIC_MODELS, "dynamic")
             return KINEMATIC_MODELS
-        if self.h < 0:
-            return (*KINEMATIC_MODELS, "dynamic")
         return (*KINEMATIC_MODELS, "dynamic", *engine_names())
 
     def mass_properties(self) -> MassProperties | None:
@@ -233,10 +242,7 @@ class VehiclePreset:
         at its position (Chrono itself lumps a wheel's mass at its spindle)."""
         if not (self.tractor_parts and self.trailer_parts):
             return None
-        b, c = self.frames
-        m1, x1, i1 = _composite(self.tractor_parts)
-        m2, x2, i2 = _composite(self.trailer_parts)
-        return MassProperties(m1, x1 - b, i1, m2, c - x2, i2)
+        return _sum_parts(self.tractor_parts, self.trailer_parts, self.frames)
 
     def dynamic_build(self) -> DynamicBuild | None:
         """The dynamic model's build from the source's parts (None without parts)."""
@@ -369,6 +375,114 @@ def _kraz_trailer() -> tuple[Part, ...]:
     return tuple(parts)
 
 
+def _split(parts: tuple[Part, ...], *kinds: str) -> tuple[tuple[Part, ...], ...]:
+    """The parts whose ``where`` ends with each of ``kinds`` in turn, then the rest."""
+    out, rest = [], list(parts)
+    for kind in kinds:
+        out.append(tuple(p for p in rest if p.where.endswith(kind)))
+        rest = [p for p in rest if not p.where.endswith(kind)]
+    return (*out, tuple(rest))
+
+
+def _body(
+    parts: tuple[Part, ...], z_chassis: float, chassis: Part, moments: tuple[float, float]
+) -> tuple[float, float, float, float, float]:
+    """Mass, centre (x, z) and roll and pitch moments about it of a rig body made of
+    ``parts``: the chassis ``chassis`` at height ``z_chassis`` with its own roll and pitch
+    ``moments`` (the source's), every other part at the wheel centres' height (z = 0 in
+    the source's frames, where the axles are placed), with parallel axes."""
+    m = sum(p.mass for p in parts)
+    z_of = {id(p): (z_chassis if p is chassis else 0.0) for p in parts}
+    x = sum(p.mass * p.x for p in parts) / m
+    z = sum(p.mass * z_of[id(p)] for p in parts) / m
+    ixx = moments[0] + sum(p.mass * (p.y**2 + (z_of[id(p)] - z) ** 2) for p in parts)
+    iyy = moments[1] + sum(p.mass * ((p.x - x) ** 2 + (z_of[id(p)] - z) ** 2) for p in parts)
+    return m, x, z, ixx, iyy
+
+
+def _kraz_build() -> dict[str, Any]:
+    """The Kraz's rigid-body build (:class:`physics.rig.VehicleBuild`'s fields) from its
+    parts (Chrono 10.0.0, src/chrono_models/vehicle/kraz/), with each axle group one
+    equivalent axle at its centre:
+
+    * each rig wheel carries its side's wheels and tyres (the tandem's four on a side at
+      B, the trailer's three at D); each knuckle the source's knuckle and spindle;
+    * the chassis link (and the trailer's body) carries every other part: the chassis,
+      axle tubes, the rear spindles, the steering links. Its centre of mass and roll and
+      pitch moments are theirs (:func:`_body`: the chassis at its ``m_body_COM_loc``
+      height, the rest at the wheel centres, the source's frames having the axles at
+      z = 0); its yaw moment is what makes the two bodies' yaw inertias the parts' sum
+      (:meth:`VehiclePreset.mass_properties`), so the dynamic model and the engines have
+      the same two bodies;
+    * the boxes are the sources' collision boxes (``Kraz_tractor_Chassis.cpp``'s
+      primitive box1 2.0 x 1.0 x 0.2 m, ``Kraz_trailer_Chassis.cpp``'s 13.62 x 2.55 x
+      2.8 m), centred on each body's centre of mass (the rig's convention; the source
+      centres the trailer's 1 m ahead of its chassis COM). Neither reaches the ground;
+    * the hitch is at the connectors' height, ``m_connector_loc`` z = 0.82 m above the
+      wheel centres in both chassis frames (``Kraz_tractor_Chassis.cpp``,
+      ``Kraz_trailer_Chassis.cpp``);
+    * the torque limits follow :func:`physics.scaling.build_limits`; the joint limits are
+      the build sheet's.
+    """
+    from physics.rig import VehicleBuild
+    from physics.scaling import build_limits
+
+    r_tractor = 12.0 * 0.0254 * 1.0 + 20.0 * 0.0254 / 2  # GuessTruck80Par, 12.00 R 20
+    r_trailer = 0.385 * 0.65 + 22.5 * 0.0254 / 2  # Kraz_trailer_Tire.cpp
+    hitch_z = 0.82  # m_connector_loc z, both chassis frames
+    b_x, c_x = -4.78, -0.04  # B: the drive tandem's centre; C: the king pin
+    front, rear, knuckle, spindle, rest = _split(
+        _kraz_tractor(),
+        "front wheel + tyre",
+        "rear wheel + tyre",
+        "knuckle at KNUCKLE_CM",
+        "FrontSuspension.cpp: spindle",
+    )
+    chassis = rest[0]  # Kraz_tractor_Chassis.cpp: m_body_*, COM at z = 0.8
+    m1, x1, z1, ixx1, iyy1 = _body(rest, 0.8, chassis, (3441.0, 28485.0))
+    wheels, body = _split(_kraz_trailer(), "wheel + tyre")
+    m2, x2, z2, ixx2, iyy2 = _body(body, 2.0, body[0], (23904.0, 322240.0))  # COM z = 2
+    yoke = VehicleBuild().hitch_yoke_mass  # at C, taken from the trailer body
+    link2 = m2 - yoke  # the URDF's trailer link, placed so that it and the yoke are at x2
+    x_link2 = (m2 * x2 - yoke * c_x) / link2
+    z_link2 = (m2 * z2 - yoke * hitch_z) / link2
+    fields: dict[str, Any] = {
+        "tractor_mass": m1,
+        "tractor_com_x": x1 - b_x,
+        "tractor_com_z": z1,  # B is at the rear wheel centres, z = 0 in the source
+        "tractor_size": (2.0, 1.0, 0.2),
+        "tractor_inertia": (ixx1, iyy1, 1.0),  # yaw: set below
+        "trailer_mass": m2,
+        "trailer_com_x": x_link2 - (c_x - 7.59),  # ahead of D, the tri-axle's centre
+        "trailer_com_z": z_link2 - hitch_z,
+        "trailer_size": (13.62, 2.55, 2.8),
+        "trailer_inertia": (ixx2, iyy2, 1.0),
+        "rear_wheel_radius": r_tractor,
+        "front_wheel_radius": r_tractor,
+        "trailer_wheel_radius": r_trailer,
+        "rear_wheel_width": 12.0 * 0.0254,  # the 12.00 R 20's section width
+        "front_wheel_width": 12.0 * 0.0254,
+        "trailer_wheel_width": 0.385,  # Kraz_trailer_Tire.cpp
+        "rear_wheel_mass": sum(p.mass for p in rear) / 2,
+        "front_wheel_mass": front[0].mass,
+        "trailer_wheel_mass": sum(p.mass for p in wheels) / 2,
+        "knuckle_mass": knuckle[0].mass + spindle[0].mass,
+        "knuckle_inertia": knuckle[0].izz + spindle[0].izz,  # about the steering axis
+        "track_front": 2 * front[0].y,
+        "track_rear": 2 * sum(p.mass * abs(p.y) for p in rear) / sum(p.mass for p in rear),
+        "track_trailer": 2 * wheels[0].y,
+        "hitch_height": r_tractor + hitch_z,
+    }
+    params = VehicleParams(4.78, -0.14, 7.59)
+    target = _sum_parts(_kraz_tractor(), _kraz_trailer(), (b_x, c_x))
+    trial = VehicleBuild(**fields).mass_properties(params)
+    fields["tractor_inertia"] = (ixx1, iyy1, 1.0 + target.tractor_yaw_inertia
+                                 - trial.tractor_yaw_inertia)  # fmt: skip
+    fields["trailer_inertia"] = (ixx2, iyy2, 1.0 + target.trailer_yaw_inertia
+                                 - trial.trailer_yaw_inertia)  # fmt: skip
+    return fields | build_limits(VehicleBuild(**fields))
+
+
 VEHICLES: dict[str, VehiclePreset] = {
     p.name: p
     for p in (
@@ -411,12 +525,7 @@ VEHICLES: dict[str, VehiclePreset] = {
                 "rear": 12.0 * 0.0254 * 1.0 + 20.0 * 0.0254 / 2,
                 "trailer": 0.385 * 0.65 + 22.5 * 0.0254 / 2,  # Kraz_trailer_Tire.cpp
             },
-            missing=(
-                "for the engines: a chassis box, from which VehicleBuild derives the yaw "
-                "inertia (not in the source; the dynamic model takes the parts' sum)",
-                "for the engines: a fifth wheel ahead of B (h < 0) and collision filtering "
-                "between tractor and trailer",
-            ),
+            build=_kraz_build(),
             recorded={
                 "tractor chassis mass, kg": (10000.0, f"{_KRAZ}Kraz_tractor_Chassis.cpp"),
                 "tractor chassis COM ahead of B, m": (

@@ -15,12 +15,14 @@ from kinematic.errors import InputError
 from kinematic.exact import simulate_exact
 from kinematic.params import VehicleParams
 from physics.dynamic import brush_tyre, preset_friction, simulate_dynamic, tyre_preset
+from physics.engine import engine_names
 from physics.vehicle_presets import (
     KINEMATIC_MODELS,
     VEHICLES,
     vehicle_preset,
 )
 
+ENGINES = engine_names()
 EXACT = ["simulate", "--model", "exact", "--speed", "1", "--distance", "12"]
 
 
@@ -94,21 +96,33 @@ def test_a_preset_without_a_build_runs_on_the_kinematic_models_only(tmp_path, ca
     assert params == VehicleParams(l2=2.0)
 
 
-def test_the_kraz_runs_on_the_dynamic_model_from_the_cli_and_not_on_the_engines(tmp_path, capsys):
+def test_the_kraz_runs_on_every_model_from_the_cli(tmp_path):
     kz = vehicle_preset("chrono-kraz-semitrailer")
-    assert kz.build is None and kz.models == (*KINEMATIC_MODELS, "dynamic")
+    assert kz.build is not None and kz.models == (*KINEMATIC_MODELS, "dynamic", *ENGINES)
     out = tmp_path / "kz.csv"
-    argv = ["simulate", "--model", "dynamic", "--vehicle", kz.name, "--speed", "2"]
-    assert main([*argv, "--tyre-preset", "truck80-tmeasy", "--out", str(out)]) == 0
-    meta = json.loads(out.with_suffix(".json").read_text())
-    assert meta["status"] == "ok" and meta["params"]["h"] == -0.14  # ahead of B
+    argv = ["simulate", "--vehicle", kz.name, "--speed", "2", "--distance", "5"]
+    for model in ("dynamic", *ENGINES):
+        assert main([*argv, "--model", model, "--tyre-preset", "truck80-tmeasy",
+                     *(["--contact", "tyre"] if model != "dynamic" else []),
+                     "--out", str(out)]) == 0  # fmt: skip
+        meta = json.loads(out.with_suffix(".json").read_text())
+        assert meta["status"] == "ok" and meta["params"]["h"] == -0.14, model  # ahead of B
+
+
+def test_a_preset_built_from_parts_alone_runs_on_the_dynamic_model_only(tmp_path, capsys):
+    sd = vehicle_preset("chrono-sedan-trailer")
+    assert sd.build is None and sd.models == (*KINEMATIC_MODELS, "dynamic")
+    out = tmp_path / "sd.csv"
+    argv = ["simulate", "--model", "dynamic", "--vehicle", sd.name, "--speed", "2"]
+    assert main([*argv, "--distance", "5", "--out", str(out)]) == 0
+    assert json.loads(out.with_suffix(".json").read_text())["status"] == "ok"
     assert main([*argv, "--l2", "7", "--out", str(out)]) == 2
     assert "its masses are its source's parts, placed for" in capsys.readouterr().err
-    assert main([*argv, "--tractor-mass", "9000", "--out", str(out)]) == 2
+    assert main([*argv, "--tractor-mass", "900", "--out", str(out)]) == 2
     assert "--tractor-mass is not allowed" in capsys.readouterr().err
     mujoco = ["simulate", "--model", "mujoco", "--out", str(out)]
     for command in (mujoco, ["compare"], ["sweep", "--json", ""]):
-        assert main([*command, "--vehicle", kz.name]) == 2
+        assert main([*command, "--vehicle", sd.name]) == 2
         err = capsys.readouterr().err
         assert "runs on the linear, exact and dynamic models only" in err
         assert len(err.splitlines()) == 1
