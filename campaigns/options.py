@@ -204,8 +204,8 @@ def add_vehicle(p: argparse.ArgumentParser) -> None:
         "--hitch",
         type=number,
         default=0.42,
-        help="hitch h behind B, m (negative: ahead of B, a fifth wheel ahead of the drive axle; "
-        "the kinematic and dynamic models only)",
+        help="hitch h behind B, m (negative: ahead of B, a fifth wheel ahead of the drive "
+        "axle, on every model)",
     )
     g.add_argument("--l2", type=positive_float, default=1.60, help="trailer length C-D, m")
 

@@ -50,10 +50,12 @@ Sources:
 Both Chrono presets list every rigid part their files give (chassis, axle tubes,
 knuckles or uprights, control arms, spindles, links, wheels and tyres:
 :attr:`VehiclePreset.tractor_parts`), and :meth:`VehiclePreset.mass_properties` sums them
-into the two bodies' masses, centres of mass and yaw inertias.
-:meth:`VehiclePreset.dynamic_build` hands them to the dynamic model (which takes h < 0)
-as a :class:`DynamicBuild`. The engines need a :class:`physics.rig.VehicleBuild`, which
-derives the yaw inertia from a chassis box that is not in the source, so they get none.
+into the two bodies' masses, centres of mass and yaw inertias. The Kraz's parts also
+give its :class:`physics.rig.VehicleBuild` (:func:`_kraz_build`: the heights, chassis
+inertias and collision boxes are Chrono's too), the same two bodies, so it runs on every
+model, its fifth wheel ahead of B included. The sedan's heights are not taken from its
+source yet: :meth:`VehiclePreset.dynamic_build` hands its sum to the dynamic model alone,
+as a :class:`DynamicBuild`.
 """
 
 from __future__ import annotations
