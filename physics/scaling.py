@@ -10,12 +10,12 @@ held back by the torque limits. The rule keeps what was measured the same:
   proportion to the vehicle's weight, :func:`mass_ratio`. The mean static sink of a
   wheel, ``m g / (6 k)``, is then table3's (2.98 mm, measured on both), and so are the
   contact's natural frequency ``sqrt(k / m)`` and its damping ratio
-  ``c / (2 sqrt(k m))``. MuJoCo's contact
-  needs no scaling: its ``solref`` is a time constant and a damping ratio, which set a
-  reference acceleration (``a_ref = -b v - k r``, MuJoCo documentation, "Computation",
-  "Soft constraints") that MuJoCo turns into a force through the contact's effective mass,
-  so the sink does not depend on the mass (measured: 0.215 mm for table3, 0.227 mm for
-  the Kraz at 19.6 times the weight).
+  ``c / (2 sqrt(k m))``. MuJoCo's contact needs no scaling: its ``solref`` is a time
+  constant and a damping ratio, which set a reference acceleration (``a_ref = -b v - k r``;
+  MuJoCo documentation, the Modeling chapter's "Solver parameters", as
+  :mod:`physics.settings` cites it) that MuJoCo turns into a force through the contact's
+  effective mass, so the sink does not depend on the mass (measured: 0.215 mm for table3,
+  0.227 mm for the Kraz at 19.6 times the weight).
 * **steering** (MuJoCo's ``steer_kp`` N m/rad, and the URDF's ``steer_effort`` N m): in
   proportion to the inertia about a steering axis, :func:`steer_ratio` (the knuckle's and
   its wheel's, :attr:`physics.rig.VehicleBuild.steer_inertia`). The servo's natural
