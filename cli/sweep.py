@@ -262,8 +262,7 @@ def run(a) -> int:
                 settings_spread=not a.no_settings_spread,
             )  # fmt: skip
             res.limits = {
-                e: dataclasses.replace(lim, contact=ENGINE_CONTACT)
-                for e, lim in res.limits.items()
+                e: dataclasses.replace(lim, contact=ENGINE_CONTACT) for e, lim in res.limits.items()
             }
     except KeyboardInterrupt:
         if out_json:  # the finished rows, marked incomplete; the CSV has them too
