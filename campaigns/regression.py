@@ -9,8 +9,11 @@ RMS cross-track deviation of A, B and D for every pair of :data:`compare.compari
 and per engine the peak slip angles, the peak lateral acceleration and the run status;
 each engine's limit speed in the default sweep at the default tolerance (at the default
 step); each engine's step convergence at :data:`CONVERGENCE_SPEEDS` (the deviations at
-480/960/1920 steps per second, R, p, f_ext and GCI per point); the settings that produced
-them; the versions of everything whose arithmetic the figures rest on
+480/960/1920 steps per second, R, p, f_ext and GCI per point); beside these engine-contact
+figures, the tyre contact's at :data:`TYRE_SPEEDS` (:func:`golden_tyre_case`: every engine
+and the dynamic model on the default tyre preset, each model's max cross-track deviation
+of A, B and D from the exact model, peak slips, peak a_y and status); the settings that
+produced them; the versions of everything whose arithmetic the figures rest on
 (:func:`golden_versions`: the project, both engines, numpy, scipy, their BLAS, the C
 library and Python); and the machine they were computed on (:func:`golden_machine`).
 
@@ -20,6 +23,7 @@ What is bit-identical and what the tests allow across machines: docs/regression.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import platform
 from pathlib import Path
 from typing import Any
@@ -33,14 +37,17 @@ from compare.comparison import (
     Comparison,
     compare_models,
     default_setup,
+    pair_metrics,
 )
 from compare.metrics import peak_abs, peak_slip_deg
 from compare.provenance import versions
+from physics.tyre_presets import DEFAULT_PRESET
 
 __all__ = [
     "CONVERGENCE_SPEEDS",
     "GOLDEN_SPEEDS",
     "REGEN_COMMAND",
+    "TYRE_SPEEDS",
     "golden_case",
     "golden_convergence",
     "golden_document",
@@ -48,12 +55,16 @@ __all__ = [
     "golden_limit",
     "golden_machine",
     "golden_sweep",
+    "golden_tyre_case",
     "golden_versions",
+    "tyre_setup",
 ]
 
 GOLDEN_SPEEDS = (0.22, 0.5, 1.0, 2.0, 4.0, 6.0, 8.0)
 #: Speeds whose figures are stored with their numerical uncertainty (campaigns.converge).
 CONVERGENCE_SPEEDS = (0.22, 4.0)
+#: Speeds of the tyre contact's golden figures (added beside the engine contact's).
+TYRE_SPEEDS = (1.0,)
 REGEN_COMMAND = ".venv/bin/python dev/regression.py --write tests/golden/regression.json"
 
 
@@ -82,6 +93,51 @@ def golden_figures(comp: Comparison) -> dict[str, Any]:
         "peak_ay": {e: peak_abs(t, "ay_B") for e, t in rigid.items()},
         "status": {e: t.status for e, t in rigid.items()},
     }
+
+
+def tyre_setup(speed: float):
+    """The default lane change at ``speed`` on the default tyre preset: (scenario, params,
+    driver, settings with the tyre contact, build, the dynamic model's brush law with the
+    rigid bodies' relaxation length), as ``trailer-xval compare`` builds them."""
+    from physics.dynamic import brush_tyre, tyre_preset
+    from physics.tyre_contact import TyreContact
+    from physics.tyre_presets import DEFAULT_PRESET, tyre_preset_spec
+
+    scenario, params, driver, settings, build = default_setup(speed)
+    radii = tuple(build.wheel_radius(a) for a in ("front", "rear", "trailer"))
+    tyre = TyreContact.from_preset(DEFAULT_PRESET, radii)
+    settings = dataclasses.replace(settings, rig=dataclasses.replace(settings.rig, tyre=tyre))
+    mass = build.mass_properties(params)
+    law = brush_tyre(tyre_preset(DEFAULT_PRESET, params, mass), params, mass,
+                     tyre_preset_spec(DEFAULT_PRESET).mu, radii)  # fmt: skip
+    return scenario, params, driver, settings, build, law
+
+
+def golden_tyre_case(speed: float) -> dict[str, Any]:
+    """The tyre contact's figures at ``speed``: per model (each engine and ``dynamic``) the
+    max and RMS cross-track deviation of A, B and D from the exact model, peak slips, peak
+    lateral acceleration of B and status."""
+    scenario, params, driver, settings, build, law = tyre_setup(speed)
+    comp = compare_models(scenario, params, driver, settings, build, tyre=law)
+    return tyre_figures(comp.trajectories)
+
+
+def tyre_figures(trajectories: dict, models=(*ENGINES, "dynamic")) -> dict[str, Any]:
+    """:func:`golden_tyre_case`'s figures of ``models`` among ``trajectories`` (which
+    holds ``exact`` too)."""
+    exact = trajectories["exact"]
+    out: dict[str, Any] = {}
+    for m in models:
+        t = trajectories[m]
+        pm = pair_metrics(exact, t)
+        out[m] = {
+            "max": {p: pm.cross_track[p].max for p in POINTS},
+            "rms": {p: pm.cross_track[p].rms for p in POINTS},
+            "peak_slip_deg": peak_slip_deg(t),
+            "peak_ay": peak_abs(t, "ay_B"),
+            "status": t.status,
+        }
+    return out
 
 
 def golden_sweep(jobs: int | None = None) -> SweepResult:
@@ -170,6 +226,10 @@ def golden_document(jobs: int | None = None) -> dict[str, Any]:
         "speeds": {repr(v): golden_case(v) for v in GOLDEN_SPEEDS},
         "limit": golden_limit(jobs),
         "convergence": golden_convergence(jobs),
+        "tyre": {
+            "preset": DEFAULT_PRESET,
+            "speeds": {repr(v): golden_tyre_case(v) for v in TYRE_SPEEDS},
+        },
         "versions": golden_versions(),
         "machine": golden_machine(),
     }

@@ -467,6 +467,20 @@ def dynamic_rhs(
     return _rhs_and_axles(x, alpha, speed, params, mass, tyre, accel)[0]
 
 
+def _solve_symmetric3(a, b, c, d, e, f, r0, r1, r2) -> tuple[float, float, float]:
+    """x of ``[[a, b, c], [b, d, e], [c, e, f]] x = (r0, r1, r2)``, by the adjugate in plain
+    floats (the mass matrix is symmetric positive definite and well conditioned; a numpy
+    solve per call cost a third of the equations' time)."""
+    c00, c01, c02 = d * f - e * e, c * e - b * f, b * e - c * d
+    c11, c12, c22 = a * f - c * c, b * c - a * e, a * d - b * b
+    inv = 1.0 / (a * c00 + b * c01 + c * c02)
+    return (
+        (c00 * r0 + c01 * r1 + c02 * r2) * inv,
+        (c01 * r0 + c11 * r1 + c12 * r2) * inv,
+        (c02 * r0 + c12 * r1 + c22 * r2) * inv,
+    )
+
+
 def _rhs_and_axles(
     x: np.ndarray,
     alpha: float,
@@ -477,8 +491,7 @@ def _rhs_and_axles(
     accel: float = 0.0,
 ):
     """:func:`dynamic_rhs` and the per-axle tuples of :func:`_axle_forces` it was made of,
-    so that the diagnostics evaluate each sample once. Plain floats but for the one 3 x 3
-    solve: the equations are Lagrange's for the two bodies' centres of mass, in the
+    so that the diagnostics evaluate each sample once. Plain floats throughout: the equations are Lagrange's for the two bodies' centres of mass, in the
     generalised coordinates ``(x_B, y_B, theta, psi)``, with B's velocity along the tractor
     held at V (the constraint ``s0 . qd = V``, ``s0 = (cos theta, sin theta, 0, 0)``), solved
     for ``z = (v', r', psi'')`` in ``qd = S z + s0 V``."""
@@ -525,9 +538,7 @@ def _rhs_and_axles(
     a00 = mt * (st * st + ct * ct)
     a01 = -st * m02 + ct * m12
     a02_ = -st * m03 + ct * m13
-    lhs = np.array([[a00, a01, a02_], [a01, m22, m23], [a02_, m23, m33]])
-    rhs_v = np.array([-st * g[0] + ct * g[1], g[2], g[3]])
-    zdot = np.linalg.solve(lhs, rhs_v)
+    zdot = _solve_symmetric3(a00, a01, a02_, m22, m23, m33, -st * g[0] + ct * g[1], g[2], g[3])
     ds = math.copysign(math.hypot(speed, v), speed)
     out = [qd[0], qd[1], r, om - r, zdot[0], zdot[1], zdot[2] - zdot[1], ds]
     return np.array(out + rates if tyre.has_relaxation else out), axles
