@@ -491,9 +491,10 @@ def _rhs_and_axles(
     accel: float = 0.0,
 ):
     """:func:`dynamic_rhs` and the per-axle tuples of :func:`_axle_forces` it was made of,
-    so that the diagnostics evaluate each sample once. Plain floats throughout: the equations are Lagrange's for the two bodies' centres of mass, in the
-    generalised coordinates ``(x_B, y_B, theta, psi)``, with B's velocity along the tractor
-    held at V (the constraint ``s0 . qd = V``, ``s0 = (cos theta, sin theta, 0, 0)``), solved
+    so that the diagnostics evaluate each sample once. Plain floats throughout: the
+    equations are Lagrange's for the two bodies' centres of mass, in the generalised
+    coordinates ``(x_B, y_B, theta, psi)``, with B's velocity along the tractor held at V
+    (the constraint ``s0 . qd = V``, ``s0 = (cos theta, sin theta, 0, 0)``), solved
     for ``z = (v', r', psi'')`` in ``qd = S z + s0 V``."""
     qd, jac, j_1, j_2, headings, (ct, st, cp, sp, r, om) = _axle_states(
         x, alpha, speed, params, mass

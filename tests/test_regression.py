@@ -43,9 +43,11 @@ from campaigns.regression import (
     CONVERGENCE_SPEEDS,
     GOLDEN_SPEEDS,
     REGEN_COMMAND,
+    TYRE_SPEEDS,
     golden_figures,
     golden_machine,
     golden_sweep,
+    golden_tyre_case,
     golden_versions,
 )
 from compare.comparison import ENGINES, default_setup
@@ -308,4 +310,47 @@ def test_regression_convergence_runs():
                 TOL_DEV[engine],
                 problems,
             )
+    assert not problems, "\n".join(problems)
+
+
+#: The tyre contact's golden tolerances, per model: the engines' as for their own contact
+#: (their largest measured change under the same perturbations, ``python
+#: dev/tyre_spread.py`` at 1 m/s: PyBullet 1.7e-15 m, 1.2e-13 deg, 1.1e-14 m/s^2; MuJoCo
+#: 5.5e-13 m, 2.6e-11 deg, 2.8e-12 m/s^2, so both far below these); the dynamic model's
+#: Radau tolerance moved by one part in 10^6 moved its deviations by 2.6e-11 m, its slips
+#: by 3.4e-13 deg and its a_y by 4.1e-13 m/s^2: 1e-9 m, 1e-9 deg, 1e-10 m/s^2 (38x, 3000x,
+#: 250x above).
+TOL_TYRE_DEV = {"pybullet": TOL_DEV["pybullet"], "mujoco": TOL_DEV["mujoco"], "dynamic": 1e-9}
+TOL_TYRE_SLIP = {**TOL_SLIP, "dynamic": 1e-9}
+TOL_TYRE_AY = {**TOL_AY, "dynamic": 1e-10}
+
+
+@pytest.mark.parametrize("speed", TYRE_SPEEDS)
+def test_regression_on_the_tyre(speed):
+    """Every model on the default tyre preset (the engines with ``--contact tyre``, the
+    dynamic model on the same brush law): the golden tyre figures come back, beside the
+    engine contact's (which pin ``--contact engine``: the golden file's other figures)."""
+    old = GOLDEN["tyre"]["speeds"][repr(speed)]
+    assert GOLDEN["tyre"]["preset"] == "tractor-bias-mid"
+    new = golden_tyre_case(speed)
+    problems: list[str] = []
+    at = f"V = {speed:g} m/s on the tyre:"
+    for model, figs in old.items():
+        if new[model]["status"] != figs["status"]:
+            problems.append(_moved(f"{at} {model} status", figs["status"],
+                                   new[model]["status"], 0))  # fmt: skip
+        for stat in ("max", "rms"):
+            for p, v in figs[stat].items():
+                _check(f"{at} {model} {p} {stat} cross-track (m)", v, new[model][stat][p],
+                       TOL_TYRE_DEV[model], problems)  # fmt: skip
+        for k, v in figs["peak_slip_deg"].items():
+            _check(f"{at} {model} peak {k} slip (deg)", v, new[model]["peak_slip_deg"][k],
+                   TOL_TYRE_SLIP[model], problems)  # fmt: skip
+        _check(f"{at} {model} peak lateral acceleration (m/s^2)", figs["peak_ay"],
+               new[model]["peak_ay"], TOL_TYRE_AY[model], problems)  # fmt: skip
+    # What the figures say (measured at 1 m/s, worst point D): dynamic 22.30 mm, PyBullet
+    # 20.74 mm and MuJoCo 23.11 mm at the default step; the three within 12 % of each other.
+    worst = {m: max(f["max"].values()) for m, f in old.items()}
+    assert 0.015 < worst["dynamic"] < 0.03
+    assert max(worst.values()) / min(worst.values()) < 1.25
     assert not problems, "\n".join(problems)

@@ -1,0 +1,163 @@
+"""The main job's tyre section (campaigns/tyre_limit.py): each model's limit on a preset's
+tyre, its band over the preset's k range, its U, and the safe-side closing line."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import re
+
+import pytest
+
+from campaigns.sweep import LimitSpeed
+from campaigns.tyre_limit import ModelLimit, TyreAnswer
+from cli.main import main
+from kinematic.params import Scenario
+from physics.tyre_presets import tyre_preset_spec
+
+
+def _answer(*models: ModelLimit) -> TyreAnswer:
+    return TyreAnswer(
+        tyre_preset_spec("tractor-bias-mid"), "table3", 0.05, Scenario(speed=1.0),
+        {m.model: m for m in models}, {},
+    )  # fmt: skip
+
+
+def _lim(model: str, speed: float, lo: float, hi: float) -> LimitSpeed:
+    return LimitSpeed(True, speed, lo, hi, 0.05, 12.0, model)
+
+
+def test_the_closing_line_takes_the_lowest_band_end_less_its_u():
+    dyn = ModelLimit("dynamic", _lim("dynamic", 1.5, 1.48, 1.52), (1.2, 1.7), False, 0.02,
+                     (0.016, 0.023), 1e-10)  # fmt: skip
+    mj = ModelLimit("mujoco", _lim("mujoco", 1.45, 1.43, 1.47), (1.16, 1.64), True, 0.03,
+                    (0.024, 0.033))  # fmt: skip
+    ans = _answer(dyn, mj)
+    assert ans.safe_speed() == pytest.approx(1.16 - 0.024, rel=1e-12)
+    assert ans.agreement() == pytest.approx(0.05 / 1.45, rel=1e-12)
+    line = ans.closing_line()
+    assert line == (
+        "kinematic model within 5 cm on this manoeuvre (lane-change) up to 1.14 m/s on "
+        "tractor-bias tyres (band 1.16-1.70 m/s; two models agree within 3 %; the lowest band "
+        "end less its U)"
+    )
+
+
+def test_a_model_without_u_vouches_for_its_last_passing_speed_only():
+    """Not step-converged (no U): the band's low end scaled by lo / limit, not less a U."""
+    dyn = ModelLimit("dynamic", _lim("dynamic", 1.5, 1.48, 1.52), (1.2, 1.7), False, 0.02,
+                     (0.016, 0.023), 1e-10)  # fmt: skip
+    pb = ModelLimit("pybullet", _lim("pybullet", 1.5, 1.4, 1.55), (1.2, 1.7), True, None,
+                    (None, None))  # fmt: skip
+    assert pb.safe_lower == pytest.approx(1.2 * 1.4 / 1.5, rel=1e-12)
+    assert _answer(dyn, pb).safe_speed() == pytest.approx(1.12, rel=1e-12)
+
+
+def test_without_a_limit_there_is_no_safe_figure_and_the_line_says_whose():
+    dyn = ModelLimit("dynamic", LimitSpeed(False, None, 4.0, None, 0.05, 4.0, "dynamic"),
+                     (None, None), False, None, (None, None))  # fmt: skip
+    ans = _answer(dyn)
+    assert ans.safe_speed() is None
+    assert ans.closing_line() == (
+        "no safe-side figure on tractor-bias tyres within 5 cm: no limit with its band for "
+        "dynamic (its line says why)"
+    )
+    assert ans.model_line(dyn).startswith(
+        "limit speed (dynamic, tyre tractor-bias-mid): not reached up to 4.00 m/s (tolerance "
+    )
+
+
+@pytest.fixture(scope="module")
+def quick(tmp_path_factory):
+    """``sweep --quick`` on a 10 m lane change with MuJoCo, to 2 cm: the dynamic model's
+    three searches and its tolerance runs, and MuJoCo at the default step. Measured: dynamic
+    1.02 m/s (1.00-1.04), band 0.83-1.18 m/s, rtol x1/100 moves it 3.3e-11 m/s; MuJoCo
+    0.99 m/s (0.97-1.00); closing line up to 0.79 m/s."""
+    d = tmp_path_factory.mktemp("quick")
+    argv = ["sweep", "--quick", "--models", "mujoco", "--distance", "10", "--tolerance",
+            "0.02", "--speeds", "0.9", "1.2", "--jobs", "2", "--no-progress", "--rrd", "",
+            "--json", str(d / "s.json"), "--csv", str(d / "s.csv")]  # fmt: skip
+    import contextlib
+    import io
+
+    out = io.StringIO()
+    with contextlib.redirect_stdout(out):
+        code = main(argv)
+    assert code == 0
+    return out.getvalue(), json.loads((d / "s.json").read_text()), d / "s.csv"
+
+
+def test_quick_prints_a_line_per_model_and_the_closing_line(quick):
+    out, _, _ = quick
+    num = r"\d\.\d\d"
+    assert re.search(
+        rf"^limit speed \(dynamic, tyre tractor-bias-mid\): {num} m/s \(tolerance 0\.020 m, "
+        rf"between {num} and {num} m/s, \+- 0\.\d{{3}} m/s \(half the bracket and the "
+        r"integrator's tolerance: rtol 1e-09 tightened x100 moves it \S+ m/s\), band "
+        rf"{num}-{num} m/s over k = 1\.75-3\.53 per rad, peak a_y 0\.\d{{3}} mu g, peak slip "
+        rf"{num} deg\)$",
+        out,
+        re.M,
+    ), out
+    assert re.search(
+        rf"^limit speed \(mujoco, tyre tractor-bias-mid\): {num} m/s \(tolerance 0\.020 m, "
+        rf"between {num} and {num} m/s, not step-converged|^limit speed \(mujoco, tyre "
+        rf"tractor-bias-mid\): {num} m/s \(tolerance 0\.020 m, between {num} and {num} m/s, "
+        rf"band {num}-{num} m/s \(the dynamic model's, scaled\)",
+        out,
+        re.M,
+    ), out
+    assert "engine contact, not a tyre" not in out  # --quick: no engine section
+    last = [ln for ln in out.splitlines() if ln.startswith("kinematic model within 2 cm")]
+    assert len(last) == 1 and "on tractor-bias tyres" in last[0], out
+
+
+def test_quick_json_fills_every_field_for_every_model(quick):
+    _, js, _ = quick
+    tyre = js["tyre"]
+    assert set(tyre["models"]) == {"dynamic", "mujoco"}
+    for name, m in tyre["models"].items():
+        for key in ("limit", "lower", "upper", "tolerance", "status", "uncertainty", "band",
+                    "tyre", "vehicle", "contact"):  # fmt: skip
+            assert key in m, (name, key)
+        assert m["status"] == "found" and m["vehicle"] == "table3"
+        assert m["lower"] < m["limit"] < m["upper"]
+        assert m["band"]["lo"] < m["limit"] < m["band"]["hi"]
+        assert set(m["band"]["parameters"]) == {"lo", "hi"}
+        assert m["tyre"]["preset"] == "tractor-bias-mid" and m["tyre"]["source"]
+        for key in ("k", "mu", "sigma", "load_sensitivity"):
+            assert key in m["tyre"]
+    dyn, mj = tyre["models"]["dynamic"], tyre["models"]["mujoco"]
+    # The band follows V^2 / C: lo / mid = sqrt(1.75 / 2.64) = 0.814 (measured 0.814).
+    assert dyn["band"]["lo"] / dyn["limit"] == pytest.approx(math.sqrt(1.75 / 2.64), rel=0.02)
+    assert dyn["band"]["hi"] / dyn["limit"] == pytest.approx(math.sqrt(3.53 / 2.64), rel=0.02)
+    assert dyn["uncertainty"] >= 0.5 * (dyn["upper"] - dyn["lower"])
+    assert dyn["tolerance_effect"] < 1e-6  # measured 3.3e-11 m/s
+    assert mj["uncertainty"] is None  # the default step only: no U
+    assert mj["band"]["scaled_from_dynamic"] is True
+    assert abs(mj["limit"] / dyn["limit"] - 1.0) < 0.08  # measured -3 %
+    assert tyre["safe_speed"] < min(dyn["band"]["lo"], mj["band"]["lo"])
+    assert tyre["closing_line"].startswith("kinematic model within 2 cm")
+
+
+def test_quick_csv_names_the_section_of_each_row(quick):
+    _, _, path = quick
+    with path.open() as f:
+        kinds = {(r["engine"], r["kind"]) for r in csv.DictReader(f)}
+    assert ("dynamic", "tyre tolerance") in kinds and ("mujoco", "tyre grid") in kinds
+
+
+@pytest.mark.parametrize(
+    "argv, needle",
+    [
+        (["--quick", "--contact", "engine"], "--quick is not allowed with --contact engine"),
+        (["--cornering-stiffness", "3e4", "6e4", "3e4"], "--cornering-stiffness is not allowed"),
+        (["--quick", "--plot", "p.png"], "--plot p.png needs the engine-contact section"),
+        (["--tyre-law", "linear"], "--tyre-law linear is not allowed"),
+    ],
+)
+def test_the_tyre_section_refuses_what_has_no_place_in_it(argv, needle, capsys, tmp_path):
+    code = main(["sweep", *argv, "--json", "", "--csv", "", "--rrd", ""])
+    err = capsys.readouterr().err
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
