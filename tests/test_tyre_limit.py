@@ -76,8 +76,8 @@ def quick(tmp_path_factory):
     0.99 m/s (0.97-1.00); closing line up to 0.79 m/s."""
     d = tmp_path_factory.mktemp("quick")
     argv = ["sweep", "--quick", "--models", "mujoco", "--distance", "10", "--tolerance",
-            "0.02", "--speeds", "0.9", "1.2", "--jobs", "2", "--no-progress", "--rrd", "",
-            "--json", str(d / "s.json"), "--csv", str(d / "s.csv")]  # fmt: skip
+            "0.02", "--speeds", "0.9", "1.2", "--jobs", "2", "--no-progress", "--rrd",
+            str(d / "s.rrd"), "--json", str(d / "s.json"), "--csv", str(d / "s.csv")]  # fmt: skip
     import contextlib
     import io
 
@@ -85,11 +85,11 @@ def quick(tmp_path_factory):
     with contextlib.redirect_stdout(out):
         code = main(argv)
     assert code == 0
-    return out.getvalue(), json.loads((d / "s.json").read_text()), d / "s.csv"
+    return out.getvalue(), json.loads((d / "s.json").read_text()), d / "s.csv", d / "s.rrd"
 
 
 def test_quick_prints_a_line_per_model_and_the_closing_line(quick):
-    out, _, _ = quick
+    out, *_ = quick
     num = r"\d\.\d\d"
     assert re.search(
         rf"^limit speed \(dynamic, tyre tractor-bias-mid\): {num} m/s \(tolerance 0\.020 m, "
@@ -114,7 +114,7 @@ def test_quick_prints_a_line_per_model_and_the_closing_line(quick):
 
 
 def test_quick_json_fills_every_field_for_every_model(quick):
-    _, js, _ = quick
+    _, js, *_ = quick
     tyre = js["tyre"]
     assert set(tyre["models"]) == {"dynamic", "mujoco"}
     for name, m in tyre["models"].items():
@@ -142,7 +142,7 @@ def test_quick_json_fills_every_field_for_every_model(quick):
 
 
 def test_quick_csv_names_the_section_of_each_row(quick):
-    _, _, path = quick
+    path = quick[2]
     with path.open() as f:
         kinds = {(r["engine"], r["kind"]) for r in csv.DictReader(f)}
     assert ("dynamic", "tyre tolerance") in kinds and ("mujoco", "tyre grid") in kinds
@@ -161,3 +161,14 @@ def test_the_tyre_section_refuses_what_has_no_place_in_it(argv, needle, capsys, 
     code = main(["sweep", *argv, "--json", "", "--csv", "", "--rrd", ""])
     err = capsys.readouterr().err
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1, err
+
+
+def test_the_recording_shows_each_models_run_at_its_tyre_limit(quick):
+    from rerun.chunk import RrdReader
+
+    _, js, _, rrd = quick
+    paths = set(RrdReader(rrd).store().schema().entity_paths())
+    for model, m in js["tyre"]["models"].items():
+        assert f"/world/{model}_tyre_limit_v{m['limit']:.2f}" in {
+            "/".join(p.split("/")[:3]) for p in paths
+        }, sorted(paths)[:20]
