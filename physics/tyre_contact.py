@@ -57,13 +57,13 @@ from typing import Any
 from kinematic.errors import InputError
 from kinematic.params import check_range
 from physics.tyre import (
+    CHRONO_LOAD_CLAMP,
     GRAVITY,
     LoadSensitivity,
     TyreParams,
     check_load_sensitivity,
     damping_weight,
-    force_and_rate,
-    friction_circle,
+    deflection_rate,
 )
 from physics.tyre_presets import tyre_preset_spec
 
@@ -103,6 +103,7 @@ DRIVEN = (2, 3)
 #: dev/tyre_step_limit.py --rest): it held within 0.49 mm up to 1/144 s and moved 1.06 mm
 #: at 1/130 s, 4.95 mm at 1/110 s: the onset at 1.0-1.1 times the prediction.
 STEP_MARGIN = 0.8
+TWO_PI = 2.0 * math.pi  # physics.tyre.damping_weight's 2.0 * math.pi, the same float
 
 
 @dataclass(frozen=True)
@@ -222,9 +223,18 @@ class TyreForces:
         self.u = [0.0] * len(self.wheels)  # lateral deflection per wheel, m
         self.integral = 0.0  # of the speed error, m
         self.saturated = [1.0] * len(self.wheels)  # last friction-circle factor per wheel
+        # Per wheel: its law's constants (_law_constants) and whether it is driven.
+        self._laws = [(n in DRIVEN, *_law_constants(tp)) for n, tp in enumerate(self.wheels)]
 
     def forces(self, sample: list[float], speed: float) -> list[float]:
         """The horizontal force on each wheel's carrier at its contact point, fixed frame.
+
+        Per wheel :func:`physics.tyre.force_and_rate`, the implicit Euler step of the
+        deflection and :func:`physics.tyre.friction_circle`, written out here on the
+        constants of :func:`_law_constants` (the same operations in the same order, so the
+        same floats: tests/test_tyre_contact.py compares them with the law's functions).
+        This runs at every step of a tyre run, where the law's ten function calls per
+        wheel cost more than MuJoCo's whole step (docs/performance.md).
 
         Parameters
         ----------
@@ -240,8 +250,8 @@ class TyreForces:
             step.
         """
         dt = self.dt
-        u, wheels = self.u, self.wheels
-        out = [0.0] * (2 * len(wheels))
+        sqrt, sin, copysign, hypot = math.sqrt, math.sin, math.copysign, math.hypot
+        out, u_new, saturated = [], [], []
         # The speed controller: the rear axle's mean carrier speed along the heading.
         i, j = 5 * DRIVEN[0], 5 * DRIVEN[1]
         v_b = 0.5 * (
@@ -251,24 +261,71 @@ class TyreForces:
         error = speed - v_b
         drive = 0.5 * self.gain * (error + self.integral / self.integral_time)
         bound = 1.0
-        for n, tp in enumerate(wheels):
-            b = 5 * n
-            vx, vy, c, s, f_z = sample[b : b + 5]
+        per_wheel = zip(*[iter(sample)] * 5, strict=True)  # (v_x, v_y, c, s, F_z) per wheel
+        for law, (vx, vy, c, s, f_z), un in zip(self._laws, per_wheel, self.u, strict=True):
+            driven, sigma, k, nominal, slope, zeta2, root, v_low, weight_1, mu, mu3 = law
             v_long = vx * c + vy * s
             v_lat = vy * c - vx * s
-            un = u[n]
-            f_y, rate = force_and_rate(un, v_long, v_lat, f_z, tp)
-            u[n] = un + dt * rate / (1.0 + dt * abs(v_long) / tp.relaxation_length)
-            f_x = drive if n in DRIVEN else 0.0
-            f_x, f_y, scale = friction_circle(f_x, f_y, f_z, tp.friction)
-            self.saturated[n] = scale
-            if n in DRIVEN and scale < bound:
-                bound = scale
-            out[2 * n] = f_x * c - f_y * s
-            out[2 * n + 1] = f_x * s + f_y * c
+            a_long = abs(v_long)
+            # physics.tyre.force_and_rate(un, v_long, v_lat, f_z, tp): deflection_rate
+            rate = v_lat - a_long * un / sigma
+            if f_z <= 0.0:  # brush_force: no load, no force
+                f_y = 0.0
+            else:
+                if nominal is not None:  # cornering_coefficient: LoadSensitivity.factor
+                    q = min(max(f_z / nominal, 0.0), CHRONO_LOAD_CLAMP)
+                    k = k * (1.0 + slope * (q - 1.0))
+                    root = sqrt(GRAVITY * k * sigma)
+                # damping_weight: x = min(|v_x| / v_low, 1), w(1) once (a NaN goes on)
+                x = a_long / v_low
+                w = weight_1 if x >= 1.0 else 1.0 - (x - sin(TWO_PI * x) / TWO_PI)
+                z = un / sigma + zeta2 * w / root * rate
+                x = k * abs(z) / mu3  # brush_force: from x = 1 on, mu F_z (times 1.0)
+                if x >= 1.0:
+                    f_y = -copysign(mu * f_z, z)
+                else:
+                    f_y = -copysign(mu * f_z * (1.0 - (1.0 - x) ** 3), z)
+            u_new.append(un + dt * rate / (1.0 + dt * a_long / sigma))
+            # friction_circle(f_x, f_y, f_z, mu)
+            f_x = drive if driven else 0.0
+            limit = mu * f_z if f_z > 0.0 else 0.0
+            size = hypot(f_x, f_y)
+            if size <= limit:
+                saturated.append(1.0)
+            else:
+                scale = limit / size
+                f_x, f_y = f_x * scale, f_y * scale
+                saturated.append(scale)
+                if driven and scale < bound:
+                    bound = scale
+            out += (f_x * c - f_y * s, f_x * s + f_y * c)
+        self.u, self.saturated = u_new, saturated
         if bound >= 1.0:  # anti-windup: no integral while a driven wheel slides
             self.integral += error * dt
         return out
+
+
+def _law_constants(tp: TyreParams) -> tuple:
+    """What :meth:`TyreForces.forces` needs of one wheel's law, computed once: ``(sigma,
+    k, F_zN or None, r - 1, 2 zeta, sqrt(g k sigma), v_low, w(v_low), mu, 3 mu)``, each
+    as :mod:`physics.tyre` computes it (with a load sensitivity, k and the root are
+    recomputed at the wheel's load every step)."""
+    ls = tp.load_sensitivity
+    k, sigma = tp.cornering_coefficient, tp.relaxation_length
+    if not tp.has_relaxation:  # the deflection_rate's own refusal (_require_state)
+        deflection_rate(0.0, 0.0, 0.0, tp)
+    return (
+        sigma,
+        k,
+        None if ls is None else ls.nominal_load,
+        None if ls is None else ls.slope_ratio - 1.0,
+        2.0 * tp.damping_ratio,
+        math.sqrt(GRAVITY * k * sigma),
+        tp.damping_speed,
+        damping_weight(tp.damping_speed, tp),
+        tp.friction,
+        3.0 * tp.friction,
+    )
 
 
 def step_radius(tyre: TyreParams, time_step: float, speed: float) -> float:

@@ -15,6 +15,8 @@ import math
 import mujoco
 import numpy as np
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from campaigns.tyre_check import (
     dynamic_figure,
@@ -32,7 +34,13 @@ from physics.loop import open_engine, stand
 from physics.rig import WHEELS, RigSettings, VehicleBuild, start_state
 from physics.settings import PhysicsSettings
 from physics.start import place
-from physics.tyre import LoadSensitivity, damping_weight, lateral_force
+from physics.tyre import (
+    LoadSensitivity,
+    damping_weight,
+    force_and_rate,
+    friction_circle,
+    lateral_force,
+)
 from physics.tyre_contact import (
     DRIVEN,
     TyreContact,
@@ -41,6 +49,7 @@ from physics.tyre_contact import (
     step_limit,
     step_radius,
 )
+from tests.conftest import property_settings
 
 PARAMS = VehicleParams()
 BUILD = VehicleBuild()
@@ -128,6 +137,67 @@ def test_the_load_sensitivity_takes_each_wheels_own_load() -> None:
     assert slopes[0] == pytest.approx(2.64, rel=1e-3)  # 1/rad at the nominal load
     assert slopes[1] / slopes[0] == pytest.approx(sens.slope_ratio, rel=1e-3)
     assert "F_zN 2000 N, ratio 0.9256" in tyre.line()
+
+
+def _law_forces(contact: TyreForces, sample: list[float], speed: float) -> list[float]:
+    """:meth:`TyreForces.forces` as the law's own functions compose it: per wheel
+    physics.tyre.force_and_rate, the implicit Euler step and friction_circle (the loop
+    the force element ran before it was written out)."""
+    dt, out = contact.dt, []
+    i, j = 5 * DRIVEN[0], 5 * DRIVEN[1]
+    v_b = 0.5 * (
+        sample[i] * sample[i + 2] + sample[i + 1] * sample[i + 3]
+        + sample[j] * sample[j + 2] + sample[j + 1] * sample[j + 3]
+    )  # fmt: skip
+    error = speed - v_b
+    drive = 0.5 * contact.gain * (error + contact.integral / contact.integral_time)
+    bound = 1.0
+    for n, tp in enumerate(contact.wheels):
+        vx, vy, c, s, f_z = sample[5 * n : 5 * n + 5]
+        v_long, v_lat = vx * c + vy * s, vy * c - vx * s
+        un = contact.u[n]
+        f_y, rate = force_and_rate(un, v_long, v_lat, f_z, tp)
+        contact.u[n] = un + dt * rate / (1.0 + dt * abs(v_long) / tp.relaxation_length)
+        f_x = drive if n in DRIVEN else 0.0
+        f_x, f_y, scale = friction_circle(f_x, f_y, f_z, tp.friction)
+        contact.saturated[n] = scale
+        if n in DRIVEN and scale < bound:
+            bound = scale
+        out += (f_x * c - f_y * s, f_x * s + f_y * c)
+    if bound >= 1.0:
+        contact.integral += error * dt
+    return out
+
+
+_velocity = st.one_of(st.floats(-1.5, 1.5), st.floats(-20.0, 20.0))  # m/s; the damping < 1
+_wheel = st.tuples(
+    _velocity,  # v_x, m/s
+    _velocity,  # v_y
+    st.floats(-math.pi, math.pi),  # heading
+    st.one_of(st.just(0.0), st.floats(-1e3, 5e4)),  # F_z, N
+)
+
+
+@property_settings(150)
+@given(
+    wheels=st.lists(st.lists(_wheel, min_size=6, max_size=6), min_size=1, max_size=4),
+    speed=st.floats(-10.0, 10.0),
+    sensitive=st.booleans(),
+    dt=st.sampled_from([1 / 240, 1 / 1000]),
+)
+def test_the_written_out_force_element_is_the_laws_own_bit_for_bit(
+    wheels, speed, sensitive, dt
+) -> None:
+    # forces() inlines physics.tyre's functions for speed; every float must be the same
+    # (the figures and the golden file rest on it), over steps, so the states too.
+    tyre = dataclasses.replace(MID, load_sensitivity=LoadSensitivity(2000.0) if sensitive else None)
+    fast, law = TyreForces(tyre, dt, MASS), TyreForces(tyre, dt, MASS)
+    for step in wheels:
+        sample = []
+        for vx, vy, h, f_z in step:
+            sample += (vx, vy, math.cos(h), math.sin(h), f_z)
+        assert fast.forces(sample, speed) == _law_forces(law, sample, speed)
+        assert (fast.u, fast.integral, fast.saturated) == (law.u, law.integral, law.saturated)
 
 
 def test_at_standstill_every_force_is_finite() -> None:
