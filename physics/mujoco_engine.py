@@ -84,13 +84,45 @@ class MuJoCoEngine:
         self._ctrl = d.ctrl
         self._i_sl, self._i_sr = lay.qadr["steer_left"], lay.qadr["steer_right"]
         self._i_hitch = lay.qadr["hitch"]
-        # The tyre contact's samples: views and ids kept for the life of ``self.data``.
         self._tyre = self.rig.tyre is not None
-        self._loads = [0.0] * len(WHEELS)  # normal load per wheel of the last solve, N
-        self._points = [[0.0, 0.0, 0.0] for _ in WHEELS]  # contact point per wheel
-        self._applied = [0.0] * (2 * len(WHEELS))  # the tyre forces last applied, N
-        self._carrier_ids = sorted(set(lay.carriers))
+        self._tyre_views(d, lay)
         check_read_back(self)
+
+    def _tyre_views(self, d: mujoco.MjData, lay: mujoco_world.Layout) -> None:
+        """The tyre contact's buffers, and the views and flat indices its sample and apply
+        read at every step (valid for the life of ``d``): so that each mjData array is read
+        with one ``take`` of what is needed of it, as plain floats."""
+        n_w = len(WHEELS)
+        self._loads = [0.0] * n_w  # normal load per wheel of the last solve, N
+        self._points = [[0.0, 0.0, 0.0] for _ in WHEELS]  # contact point per wheel
+        self._applied = [0.0] * (2 * n_w)  # the tyre forces last applied, N
+        # The contact list tyre_sample last mapped (geom pairs), each contact's wheel (or
+        # -1) and the index of each wheel's last contact in it (or -1).
+        self._geoms: list[list[int]] = []
+        self._contact_wheel: list[int] = []
+        self._last_contact = [-1] * n_w
+        # (each contact's wheel, each contact's efc address) of the current contact list,
+        # as tyre_sample read them; None once the list may have changed (_cache_loads then
+        # reads the list itself).
+        self._load_rows: tuple[list[int], list[int]] | None = None
+        # The carriers, each body once (sorted ids), and the wheels on each (WHEELS order).
+        carriers = self._carrier_ids = sorted(set(lay.carriers))
+        self._carrier_slot = [carriers.index(b) for b in lay.carriers]
+        self._carrier_wheels = [
+            [n for n, c in enumerate(lay.carriers) if c == b] for b in carriers
+        ]  # fmt: skip
+        self._cvel, self._xmat, self._xipos = (
+            d.cvel.reshape(-1), d.xmat.reshape(-1), d.xipos.reshape(-1)
+        )  # fmt: skip
+        # Per wheel its carrier's cvel (w_x, w_y, w_z, v_x, v_y); per carrier its x axis
+        # (r_00, r_10) and centre of mass.
+        self._cvel_at = np.array([6 * b + k for b in lay.carriers for k in range(5)])
+        self._xmat_at = np.array([9 * b + k for b in carriers for k in (0, 3)])
+        self._xipos_at = np.array([3 * b + k for b in carriers for k in range(3)])
+        self._root_com = d.subtree_com[lay.root_body]
+        # xfrc_applied of every carrier, (force, torque) rows, written with one assignment.
+        self._xfrc = d.xfrc_applied.reshape(-1)
+        self._xfrc_at = np.array([6 * b + k for b in carriers for k in range(6)])
 
     def settings_in_use(self) -> dict[str, Any]:
         """The settings the compiled model holds (:func:`physics.mujoco_world.settings_in_use`)."""
@@ -197,6 +229,7 @@ class MuJoCoEngine:
         d.ctrl[:] = (start.steer_left, start.steer_right, spins["rear_left"], spins["rear_right"])
         mujoco.mj_forward(m, d)  # positions, contacts and velocities of the start state
         if self._tyre:
+            self._load_rows = None  # a new contact list
             self._cache_loads()
 
     # -- the loop ------------------------------------------------------------------------
@@ -237,6 +270,7 @@ class MuJoCoEngine:
         mujoco.mj_step2(m, d)
         if self._tyre:  # the contact forces of the solve just made, before the new list
             self._cache_loads()
+            self._load_rows = None  # mj_step1 makes a new contact list
         mujoco.mj_step1(m, d)
 
     # -- the tyre contact (physics.tyre_contact): sample and apply ------------------------
@@ -247,25 +281,40 @@ class MuJoCoEngine:
         :meth:`step` calls it between ``mj_step2`` and ``mj_step1``, so the tyre of the next
         step sees the load of the state one step old: an explicit normal load, like the
         forces. A second solve per step (as :meth:`_contacts` does for the diagnostics)
-        would double the step's cost.
+        would double the step's cost. The contacts' wheels and rows are those
+        :meth:`tyre_sample` read on the same list (the list the solve used), or read here
+        if no sample was taken on it. (A caller that moves the bodies and remakes the list
+        with ``mj_forward`` after :meth:`tyre_sample` must sample again before stepping.)
         """
         d = self.data
-        loads = self._loads
-        for n in range(len(loads)):
-            loads[n] = 0.0
-        ncon = d.ncon
-        if not ncon:
-            return
-        con = d.contact
-        g1s, g2s = con.geom1[:ncon].tolist(), con.geom2[:ncon].tolist()
-        adrs = con.efc_address[:ncon].tolist()
-        efc = d.efc_force
+        loads = [0.0] * len(WHEELS)
+        rows = self._load_rows
+        if rows is not None and len(rows[0]) != d.ncon:  # not the list sampled: read it
+            rows = None
+        if rows is None and d.ncon:
+            con = d.contact
+            self._map_contacts(con.geom.tolist())
+            rows = self._contact_wheel, con.efc_address.tolist()
+        if rows is not None:
+            efc = d.efc_force.tolist()
+            for w, a in zip(*rows, strict=True):
+                if w >= 0 and a >= 0:
+                    loads[w] += efc[a]
+        self._loads = loads
+
+    def _map_contacts(self, geoms: list[list[int]]) -> None:
+        """Each contact's wheel (-1: not a wheel on the floor) and each wheel's last contact
+        (-1: none) in a contact list of geom pairs ``geoms``."""
         floor, wheel_of = self._floor, self._wheel_of
-        for i in range(ncon):
-            g = g2s[i] if g1s[i] == floor else g1s[i] if g2s[i] == floor else -1
-            w = wheel_of[g] if g >= 0 else -1
-            if w >= 0 and adrs[i] >= 0:
-                loads[w] += float(efc[adrs[i]])
+        self._geoms = geoms
+        self._contact_wheel = [
+            wheel_of[g2] if g1 == floor else wheel_of[g1] if g2 == floor else -1 for g1, g2 in geoms
+        ]
+        last = [-1] * len(WHEELS)
+        for i, w in enumerate(self._contact_wheel):
+            if w >= 0:
+                last[w] = i
+        self._last_contact = last
 
     def tyre_sample(self) -> list[float]:
         """Per wheel ``(v_x, v_y, c, s, F_z)`` of the current state (module docstring of
@@ -275,68 +324,65 @@ class MuJoCoEngine:
         The carrier's velocity at a point p is ``v + w x (p - c)`` from its ``cvel`` (angular,
         then linear at the subtree centre of mass c of the vehicle's tree, fixed-frame
         axes). A wheel without contact takes the point below its centre. Plain floats:
-        each array is read once with ``tolist``.
+        each array is read once, what is needed of it with one ``take``; the contact list's
+        wheels are mapped again only when its geom pairs change (they rarely do).
         """
         d = self.data
-        lay = self.layout
-        points = self._points
-        found = [False] * len(points)
-        ncon = d.ncon
-        if ncon:
+        if d.ncon:
             con = d.contact
-            g1s, g2s = con.geom1[:ncon].tolist(), con.geom2[:ncon].tolist()
-            pos = con.pos[:ncon].tolist()
-            floor, wheel_of = self._floor, self._wheel_of
-            for i in range(ncon):
-                g = g2s[i] if g1s[i] == floor else g1s[i] if g2s[i] == floor else -1
-                w = wheel_of[g] if g >= 0 else -1
-                if w >= 0:
-                    points[w] = pos[i]
-                    found[w] = True
-        if not all(found):
-            xpos = d.xpos.tolist()
-            for n, b in enumerate(lay.wheel_bodies):
-                if not found[n]:
-                    x, y, z = xpos[b]
+            geoms = con.geom.tolist()
+            if geoms != self._geoms:
+                self._map_contacts(geoms)
+            self._load_rows = self._contact_wheel, con.efc_address.tolist()
+            pos = con.pos.tolist()
+            points = [pos[i] if i >= 0 else None for i in self._last_contact]
+        else:
+            self._load_rows = [], []
+            points = [None] * len(WHEELS)
+        if None in points:
+            for n, p in enumerate(points):
+                if p is None:  # the point below the wheel's centre
+                    x, y, z = d.xpos[self.layout.wheel_bodies[n]].tolist()
                     points[n] = [x, y, z - self._radii[n]]
-        cx, cy, cz = d.subtree_com[lay.root_body].tolist()
-        cvel, xmat = d.cvel.tolist(), d.xmat.tolist()
-        loads = self._loads
+        self._points = points
+        cx, cy, cz = self._root_com.tolist()
+        cvel = iter(self._cvel.take(self._cvel_at).tolist())
+        xmat = iter(self._xmat.take(self._xmat_at).tolist())
+        sqrt = math.sqrt
+        heading = []  # (c, s) per carrier
+        for hx, hy in zip(xmat, xmat, strict=True):
+            norm = sqrt(hx * hx + hy * hy)
+            heading.append((hx / norm, hy / norm))
         out = []
-        for n, b in enumerate(lay.carriers):
-            wx, wy, wz, vx, vy, _ = cvel[b]
-            px, py, pz = points[n]
+        for (px, py, pz), wx, wy, wz, vx, vy, slot, load in zip(
+            points, cvel, cvel, cvel, cvel, cvel, self._carrier_slot, self._loads, strict=True
+        ):
             rx, ry, rz = px - cx, py - cy, pz - cz
-            r = xmat[b]
-            hx, hy = r[0], r[3]
-            norm = math.sqrt(hx * hx + hy * hy)
-            out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, hx / norm, hy / norm, loads[n])
+            out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, *heading[slot], load)
         return out
 
     def tyre_apply(self, forces: list[float]) -> None:
         """Apply per wheel ``(F_x, F_y)`` (N, fixed frame) at its contact point to its
         carrier, for the next step: ``xfrc_applied`` (force, and its moment ``(p - x_i) x F``
         about the body's centre of mass ``xipos``), every carrier's row rewritten each
-        step (``mj_step`` does not clear it)."""
-        d = self.data
+        step (``mj_step`` does not clear it), all rows in one assignment."""
         self._applied = forces
-        xfrc = d.xfrc_applied
-        acc = {b: [0.0] * 5 for b in self._carrier_ids}
-        com = d.xipos.tolist()
+        com = iter(self._xipos.take(self._xipos_at).tolist())
         points = self._points
-        for n, b in enumerate(self.layout.carriers):
-            fx, fy = forces[2 * n], forces[2 * n + 1]
-            px, py, pz = points[n]
-            cx, cy, cz = com[b]
-            rx, ry, rz = px - cx, py - cy, pz - cz
-            a = acc[b]
-            a[0] += fx
-            a[1] += fy
-            a[2] -= rz * fy  # (r x F) with F = (fx, fy, 0)
-            a[3] += rz * fx
-            a[4] += rx * fy - ry * fx
-        for b, (fx, fy, tx, ty, tz) in acc.items():
-            xfrc[b] = (fx, fy, 0.0, tx, ty, tz)
+        rows = []  # (force, torque) per carrier, the sums over its wheels in WHEELS order
+        for cx, cy, cz, wheels in zip(com, com, com, self._carrier_wheels, strict=True):
+            fx_b = fy_b = tx = ty = tz = 0.0
+            for n in wheels:
+                fx, fy = forces[2 * n], forces[2 * n + 1]
+                px, py, pz = points[n]
+                rx, ry, rz = px - cx, py - cy, pz - cz
+                fx_b += fx
+                fy_b += fy
+                tx -= rz * fy  # (r x F) with F = (fx, fy, 0)
+                ty += rz * fx
+                tz += rx * fy - ry * fx
+            rows += (fx_b, fy_b, 0.0, tx, ty, tz)
+        self._xfrc[self._xfrc_at] = rows
 
     # -- diagnostics ------------------------------------------------------------------------
     def _contacts(self) -> tuple[list, list, list]:

@@ -294,6 +294,30 @@ def test_the_carrier_velocity_at_the_contact_point_is_mujocos(settled) -> None:
         mujoco.mj_forward(m, d)
 
 
+def test_the_loads_read_on_the_sampled_contact_list_are_a_fresh_reads(settled) -> None:
+    # tyre_sample keeps each contact's wheel and row for the step's load read; on the
+    # ground, with every wheel off it and back, they must give what reading the list gives.
+    d, m = settled.data, settled.model
+    saved = d.qpos.copy()
+    z = settled._root_q + 2
+    try:
+        for lift in (0.0, 1.0, 0.0):  # m
+            d.qpos[z] = saved[z] + lift
+            mujoco.mj_forward(m, d)  # the list and its solve
+            settled.tyre_sample()
+            settled._cache_loads()
+            kept = settled._loads
+            settled._load_rows = None  # read the list itself
+            settled._cache_loads()
+            assert kept == settled._loads
+            assert sum(kept) == (pytest.approx(MASS * G, rel=1e-3) if lift == 0.0 else 0.0)
+    finally:
+        d.qpos[:] = saved
+        mujoco.mj_forward(m, d)
+        settled.tyre_sample()
+        settled._cache_loads()
+
+
 def test_standstill_the_vehicle_stays_within_a_millimetre() -> None:
     # After the settle, a push (0.05 m/s forward and to the left, 0.02 rad/s of yaw) and
     # 10 s held by nothing but the tyres: the deflection springs and their low-speed
