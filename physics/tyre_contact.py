@@ -286,18 +286,23 @@ class TyreForces:
                 else:
                     f_y = -copysign(mu * f_z * (1.0 - (1.0 - x) ** 3), z)
             u_new.append(un + dt * rate / (1.0 + dt * a_long / sigma))
-            # friction_circle(f_x, f_y, f_z, mu)
-            f_x = drive if driven else 0.0
-            limit = mu * f_z if f_z > 0.0 else 0.0
-            size = hypot(f_x, f_y)
-            if size <= limit:
-                saturated.append(1.0)
+            # friction_circle(f_x, f_y, f_z, mu): on a free wheel (f_x = 0) it never binds,
+            # as the brush law's |F_y| is at most mu F_z, computed as this limit is
+            if driven:
+                f_x = drive
+                limit = mu * f_z if f_z > 0.0 else 0.0
+                size = hypot(f_x, f_y)
+                if size <= limit:
+                    saturated.append(1.0)
+                else:
+                    scale = limit / size
+                    f_x, f_y = f_x * scale, f_y * scale
+                    saturated.append(scale)
+                    if scale < bound:
+                        bound = scale
             else:
-                scale = limit / size
-                f_x, f_y = f_x * scale, f_y * scale
-                saturated.append(scale)
-                if driven and scale < bound:
-                    bound = scale
+                f_x = 0.0
+                saturated.append(1.0)
             out += (f_x * c - f_y * s, f_x * s + f_y * c)
         self.u, self.saturated = u_new, saturated
         if bound >= 1.0:  # anti-windup: no integral while a driven wheel slides
