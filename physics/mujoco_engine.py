@@ -17,6 +17,7 @@ frictionless (``condim`` 1) and the adapter samples and applies for
 from __future__ import annotations
 
 import math
+import operator
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -33,6 +34,31 @@ __all__ = ["BRAKE_TORQUE", "MuJoCoEngine"]
 
 BRAKE_TORQUE = 1e5  # N m: frictionloss of every wheel spin and the hitch's yaw, braked
 _new_pose = tuple.__new__  # Pose(*values) without the NamedTuple's Python-level __new__
+
+
+def _buffer_view(d: mujoco.MjData, first: str, last: str) -> tuple[np.ndarray, Any]:
+    """One flat float64 view of mjData's arrays from ``first`` to the end of ``last``, and
+    ``at(name, i)``: the index in it of element ``i`` of the flat array ``name``.
+
+    MuJoCo allocates every array of mjData's main buffer in one block ("all pointers point
+    in it", ``mjData.buffer`` in mjdata.h), so the arrays between two of them are one span
+    of memory; one ``take`` of it reads several arrays at the price of one call. Each array
+    ``at`` names is checked to lie inside the span, at a whole number of float64s.
+    """
+    start = getattr(d, first).ctypes.data
+    end_array = getattr(d, last)
+    n = (end_array.ctypes.data + end_array.nbytes - start) // 8
+    flat = getattr(d, first).reshape(-1)
+    view = np.lib.stride_tricks.as_strided(flat, shape=(n,), strides=(8,), writeable=True)
+
+    def at(name: str, i: int) -> int:
+        a = getattr(d, name)
+        offset, rest = divmod(a.ctypes.data - start, 8)
+        if a.dtype != np.float64 or rest or offset < 0 or offset + a.size > n or i >= a.size:
+            raise RuntimeError(f"mjData.{name} is not in the span {first}..{last}")
+        return offset + i
+
+    return view, at
 
 
 class MuJoCoEngine:
@@ -96,11 +122,15 @@ class MuJoCoEngine:
         self._loads = [0.0] * n_w  # normal load per wheel of the last solve, N
         self._points = [[0.0, 0.0, 0.0] for _ in WHEELS]  # contact point per wheel
         self._applied = [0.0] * (2 * n_w)  # the tyre forces last applied, N
-        # The contact list tyre_sample last mapped (geom pairs), each contact's wheel (or
-        # -1) and the index of each wheel's last contact in it (or -1).
-        self._geoms: list[list[int]] = []
+        # The contact list tyre_sample last mapped (its geom pairs' bytes), each contact's
+        # wheel (or -1), the index of each wheel's last contact in it (or -1), whether every
+        # wheel has one, and the flat indices of their points in ``contact.pos``.
+        self._geoms = b""
         self._contact_wheel: list[int] = []
         self._last_contact = [-1] * n_w
+        self._every_wheel = False
+        self._pick_points = operator.itemgetter(*range(n_w))  # each wheel's last contact
+        self._adrs_bytes, self._adrs = b"", []  # the list's efc addresses, as read
         # (each contact's wheel, each contact's efc address) of the current contact list,
         # as tyre_sample read them; None once the list may have changed (_cache_loads then
         # reads the list itself).
@@ -111,18 +141,22 @@ class MuJoCoEngine:
         self._carrier_wheels = [
             [n for n, c in enumerate(lay.carriers) if c == b] for b in carriers
         ]  # fmt: skip
-        self._cvel, self._xmat, self._xipos = (
-            d.cvel.reshape(-1), d.xmat.reshape(-1), d.xipos.reshape(-1)
-        )  # fmt: skip
-        # Per wheel its carrier's cvel (w_x, w_y, w_z, v_x, v_y); per carrier its x axis
-        # (r_00, r_10) and centre of mass.
-        self._cvel_at = np.array([6 * b + k for b in lay.carriers for k in range(5)])
-        self._xmat_at = np.array([9 * b + k for b in carriers for k in (0, 3)])
-        self._xipos_at = np.array([3 * b + k for b in carriers for k in range(3)])
-        self._root_com = d.subtree_com[lay.root_body]
+        # One flat view over mjData's arrays from xfrc_applied to cvel (_buffer_view), and
+        # the indices in it of what tyre_sample reads (one take, WHEELS order): the vehicle
+        # tree's subtree centre of mass; per wheel its carrier's cvel (w_x, w_y, w_z, v_x,
+        # v_y); per carrier its x axis (xmat r_00, r_10) and centre of mass (xipos).
+        self._buffer, at = _buffer_view(d, "xfrc_applied", "cvel")
+        self._sample_at = np.array(
+            [at("subtree_com", 3 * lay.root_body + k) for k in range(3)]
+            + [at("cvel", 6 * b + k) for b in lay.carriers for k in range(5)]
+            + [at("xmat", 9 * b + k) for b in carriers for k in (0, 3)]
+            + [at("xipos", 3 * b + k) for b in carriers for k in range(3)]
+        )
+        self._com: list[float] = []  # the carriers' centres of mass of the last sample
         # xfrc_applied of every carrier, (force, torque) rows, written with one assignment.
-        self._xfrc = d.xfrc_applied.reshape(-1)
-        self._xfrc_at = np.array([6 * b + k for b in carriers for k in range(6)])
+        self._xfrc_at = np.array(
+            [at("xfrc_applied", 6 * b + k) for b in carriers for k in range(6)]
+        )
 
     def settings_in_use(self) -> dict[str, Any]:
         """The settings the compiled model holds (:func:`physics.mujoco_world.settings_in_use`)."""
@@ -293,7 +327,7 @@ class MuJoCoEngine:
             rows = None
         if rows is None and d.ncon:
             con = d.contact
-            self._map_contacts(con.geom.tolist())
+            self._map_contacts(con)
             rows = self._contact_wheel, con.efc_address.tolist()
         if rows is not None:
             efc = d.efc_force.tolist()
@@ -302,19 +336,24 @@ class MuJoCoEngine:
                     loads[w] += efc[a]
         self._loads = loads
 
-    def _map_contacts(self, geoms: list[list[int]]) -> None:
-        """Each contact's wheel (-1: not a wheel on the floor) and each wheel's last contact
-        (-1: none) in a contact list of geom pairs ``geoms``."""
+    def _map_contacts(self, con: Any) -> None:
+        """Map the contact list ``con`` (``mjData.contact``): each contact's wheel (-1: not a
+        wheel on the floor), each wheel's last contact (-1: none; an itemgetter of them if
+        every wheel has one), kept with the list's geom pairs (as bytes)."""
         floor, wheel_of = self._floor, self._wheel_of
-        self._geoms = geoms
+        self._geoms = con.geom.tobytes()
         self._contact_wheel = [
-            wheel_of[g2] if g1 == floor else wheel_of[g1] if g2 == floor else -1 for g1, g2 in geoms
+            wheel_of[g2] if g1 == floor else wheel_of[g1] if g2 == floor else -1
+            for g1, g2 in con.geom.tolist()
         ]
         last = [-1] * len(WHEELS)
         for i, w in enumerate(self._contact_wheel):
             if w >= 0:
                 last[w] = i
         self._last_contact = last
+        self._every_wheel = min(last) >= 0
+        if self._every_wheel:
+            self._pick_points = operator.itemgetter(*last)
 
     def tyre_sample(self) -> list[float]:
         """Per wheel ``(v_x, v_y, c, s, F_z)`` of the current state (module docstring of
@@ -325,34 +364,37 @@ class MuJoCoEngine:
         then linear at the subtree centre of mass c of the vehicle's tree, fixed-frame
         axes). A wheel without contact takes the point below its centre. Plain floats:
         each array is read once, what is needed of it with one ``take``; the contact list's
-        wheels are mapped again only when its geom pairs change (they rarely do).
+        wheels are mapped again only when its geom pairs change (they rarely do), and its
+        efc addresses read again only when they change.
         """
         d = self.data
         if d.ncon:
             con = d.contact
-            geoms = con.geom.tolist()
-            if geoms != self._geoms:
-                self._map_contacts(geoms)
-            self._load_rows = self._contact_wheel, con.efc_address.tolist()
-            pos = con.pos.tolist()
-            points = [pos[i] if i >= 0 else None for i in self._last_contact]
+            if con.geom.tobytes() != self._geoms:
+                self._map_contacts(con)
+            adrs = con.efc_address
+            if adrs.tobytes() != self._adrs_bytes:
+                self._adrs_bytes, self._adrs = adrs.tobytes(), adrs.tolist()
+            self._load_rows = self._contact_wheel, self._adrs
+            if self._every_wheel:  # the points, WHEELS order
+                points = self._pick_points(con.pos.tolist())
+            else:
+                points = self._points_below(con.pos.tolist())
         else:
             self._load_rows = [], []
-            points = [None] * len(WHEELS)
-        if None in points:
-            for n, p in enumerate(points):
-                if p is None:  # the point below the wheel's centre
-                    x, y, z = d.xpos[self.layout.wheel_bodies[n]].tolist()
-                    points[n] = [x, y, z - self._radii[n]]
+            points = self._points_below([])
         self._points = points
-        cx, cy, cz = self._root_com.tolist()
-        cvel = iter(self._cvel.take(self._cvel_at).tolist())
-        xmat = iter(self._xmat.take(self._xmat_at).tolist())
+        values = self._buffer.take(self._sample_at).tolist()
+        n_v = 3 + 5 * len(WHEELS)  # the centre of mass, then the carriers' cvel
+        cx, cy, cz = values[:3]
+        axes = iter(values[n_v : n_v + 2 * len(self._carrier_ids)])
+        self._com = values[n_v + 2 * len(self._carrier_ids) :]
         sqrt = math.sqrt
         heading = []  # (c, s) per carrier
-        for hx, hy in zip(xmat, xmat, strict=True):
+        for hx, hy in zip(axes, axes, strict=True):
             norm = sqrt(hx * hx + hy * hy)
             heading.append((hx / norm, hy / norm))
+        cvel = iter(values[3:n_v])
         out = []
         for (px, py, pz), wx, wy, wz, vx, vy, slot, load in zip(
             points, cvel, cvel, cvel, cvel, cvel, self._carrier_slot, self._loads, strict=True
@@ -361,13 +403,30 @@ class MuJoCoEngine:
             out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, *heading[slot], load)
         return out
 
+    def _points_below(self, pos: list[list[float]]) -> list[list[float]]:
+        """Each wheel's contact point, WHEELS order, from the contacts' points ``pos``: its
+        last contact's, or the point below its centre if it has none."""
+        d, out = self.data, []
+        if len(pos) != len(self._contact_wheel):  # a list not mapped (none at all)
+            last = [-1] * len(WHEELS)
+        else:
+            last = self._last_contact
+        for n, i in enumerate(last):
+            if i >= 0:
+                out.append(pos[i])
+            else:
+                x, y, z = d.xpos[self.layout.wheel_bodies[n]].tolist()
+                out.append([x, y, z - self._radii[n]])
+        return out
+
     def tyre_apply(self, forces: list[float]) -> None:
         """Apply per wheel ``(F_x, F_y)`` (N, fixed frame) at its contact point to its
         carrier, for the next step: ``xfrc_applied`` (force, and its moment ``(p - x_i) x F``
         about the body's centre of mass ``xipos``), every carrier's row rewritten each
-        step (``mj_step`` does not clear it), all rows in one assignment."""
+        step (``mj_step`` does not clear it), all rows in one assignment. The centres of
+        mass are those of the last :meth:`tyre_sample`, as are the points."""
         self._applied = forces
-        com = iter(self._xipos.take(self._xipos_at).tolist())
+        com = iter(self._com)
         points = self._points
         rows = []  # (force, torque) per carrier, the sums over its wheels in WHEELS order
         for cx, cy, cz, wheels in zip(com, com, com, self._carrier_wheels, strict=True):
@@ -382,7 +441,7 @@ class MuJoCoEngine:
                 ty += rz * fx
                 tz += rx * fy - ry * fx
             rows += (fx_b, fy_b, 0.0, tx, ty, tz)
-        self._xfrc[self._xfrc_at] = rows
+        self._buffer[self._xfrc_at] = rows
 
     # -- diagnostics ------------------------------------------------------------------------
     def _contacts(self) -> tuple[list, list, list]:
