@@ -36,6 +36,12 @@ BRAKE_TORQUE = 1e5  # N m: frictionloss of every wheel spin and the hitch's yaw,
 _new_pose = tuple.__new__  # Pose(*values) without the NamedTuple's Python-level __new__
 
 
+def _load_rows(wheels: list[int], addresses: list[int]) -> list[tuple[int, int]]:
+    """``(wheel, efc row)`` of each contact on a wheel that has a constraint row, in the
+    list's order: each contact's wheel (-1: none) and efc address (-1: no row)."""
+    return [(w, a) for w, a in zip(wheels, addresses, strict=True) if w >= 0 and a >= 0]
+
+
 def _buffer_view(d: mujoco.MjData, first: str, last: str) -> tuple[np.ndarray, Any]:
     """One flat float64 view of mjData's arrays from ``first`` to the end of ``last``, and
     ``at(name, i)``: the index in it of element ``i`` of the flat array ``name``.
@@ -130,11 +136,16 @@ class MuJoCoEngine:
         self._last_contact = [-1] * n_w
         self._every_wheel = False
         self._pick_points = operator.itemgetter(*range(n_w))  # each wheel's last contact
-        self._adrs_bytes, self._adrs = b"", []  # the list's efc addresses, as read
-        # (each contact's wheel, each contact's efc address) of the current contact list,
-        # as tyre_sample read them; None once the list may have changed (_cache_loads then
-        # reads the list itself).
-        self._load_rows: tuple[list[int], list[int]] | None = None
+        self._adrs_bytes = b""  # the list's efc addresses, as read
+        self._rows: list[tuple[int, int]] = []  # (wheel, efc row) of each wheel's contact
+        self._rows_ncon = 0  # the length of the list _load_rows was read on
+        # Views of the contact list's fields per number of contacts (_contact_fields).
+        self._contact_views: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._contact_start: int | None = None
+        # (wheel, efc row) of each wheel-floor contact with a row, in the list's order, of
+        # the current contact list as tyre_sample read it; None once the list may have
+        # changed (_cache_loads then reads the list itself).
+        self._load_rows: list[tuple[int, int]] | None = None
         # The carriers, each body once (sorted ids), and the wheels on each (WHEELS order).
         carriers = self._carrier_ids = sorted(set(lay.carriers))
         self._carrier_slot = [carriers.index(b) for b in lay.carriers]
@@ -323,28 +334,50 @@ class MuJoCoEngine:
         d = self.data
         loads = [0.0] * len(WHEELS)
         rows = self._load_rows
-        if rows is not None and len(rows[0]) != d.ncon:  # not the list sampled: read it
+        ncon = d.ncon
+        if rows is not None and self._rows_ncon != ncon:  # not the list sampled: read it
             rows = None
-        if rows is None and d.ncon:
-            con = d.contact
-            self._map_contacts(con)
-            rows = self._contact_wheel, con.efc_address.tolist()
-        if rows is not None:
+        if rows is None and ncon:
+            geom, efc_address, _ = self._contact_fields(ncon)
+            self._map_contacts(geom)
+            rows = _load_rows(self._contact_wheel, efc_address.tolist())
+        if rows:
             efc = d.efc_force.tolist()
-            for w, a in zip(*rows, strict=True):
-                if w >= 0 and a >= 0:
-                    loads[w] += efc[a]
+            for w, a in rows:
+                loads[w] += efc[a]
         self._loads = loads
 
-    def _map_contacts(self, con: Any) -> None:
-        """Map the contact list ``con`` (``mjData.contact``): each contact's wheel (-1: not a
-        wheel on the floor), each wheel's last contact (-1: none; an itemgetter of them if
-        every wheel has one), kept with the list's geom pairs (as bytes)."""
+    def _contact_fields(self, ncon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Views of the contact list's ``geom``, ``efc_address`` and ``pos`` when it has
+        ``ncon`` contacts, made once per ``ncon``.
+
+        MuJoCo puts the list at the start of mjData's arena at every collision
+        (``mj_clearEfc``: ``d->contact = (mjContact*) d->arena``, src/engine/engine_io.h), so
+        a view of ``ncon`` contacts stays the view of every later list of that length;
+        each new view is checked to start where the first did.
+        """
+        fields = self._contact_views.get(ncon)
+        if fields is None:
+            con = self.data.contact
+            fields = con.geom, con.efc_address, con.pos
+            start = fields[2].ctypes.data
+            if self._contact_start is None:
+                self._contact_start = start
+            elif start != self._contact_start:
+                raise RuntimeError("mjData.contact moved: the kept views would be stale")
+            self._contact_views[ncon] = fields
+        return fields
+
+    def _map_contacts(self, geom: np.ndarray) -> None:
+        """Map the contact list of geom pairs ``geom`` (``mjData.contact.geom``): each
+        contact's wheel (-1: not a wheel on the floor), each wheel's last contact (-1: none;
+        an itemgetter of them if every wheel has one), kept with the pairs (as bytes)."""
         floor, wheel_of = self._floor, self._wheel_of
-        self._geoms = con.geom.tobytes()
+        self._geoms = geom.tobytes()
+        self._adrs_bytes = b""  # the rows (wheel, efc row) are read again on this map
         self._contact_wheel = [
             wheel_of[g2] if g1 == floor else wheel_of[g1] if g2 == floor else -1
-            for g1, g2 in con.geom.tolist()
+            for g1, g2 in geom.tolist()
         ]
         last = [-1] * len(WHEELS)
         for i, w in enumerate(self._contact_wheel):
@@ -368,20 +401,21 @@ class MuJoCoEngine:
         efc addresses read again only when they change.
         """
         d = self.data
-        if d.ncon:
-            con = d.contact
-            if con.geom.tobytes() != self._geoms:
-                self._map_contacts(con)
-            adrs = con.efc_address
+        ncon = d.ncon
+        if ncon:
+            geom, adrs, pos = self._contact_fields(ncon)
+            if geom.tobytes() != self._geoms:
+                self._map_contacts(geom)
             if adrs.tobytes() != self._adrs_bytes:
-                self._adrs_bytes, self._adrs = adrs.tobytes(), adrs.tolist()
-            self._load_rows = self._contact_wheel, self._adrs
+                self._adrs_bytes = adrs.tobytes()
+                self._rows = _load_rows(self._contact_wheel, adrs.tolist())
+            self._load_rows, self._rows_ncon = self._rows, ncon
             if self._every_wheel:  # the points, WHEELS order
-                points = self._pick_points(con.pos.tolist())
+                points = self._pick_points(pos.tolist())
             else:
-                points = self._points_below(con.pos.tolist())
+                points = self._points_below(pos.tolist())
         else:
-            self._load_rows = [], []
+            self._load_rows, self._rows_ncon = [], 0
             points = self._points_below([])
         self._points = points
         values = self._buffer.take(self._sample_at).tolist()
