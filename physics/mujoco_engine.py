@@ -36,6 +36,15 @@ BRAKE_TORQUE = 1e5  # N m: frictionloss of every wheel spin and the hitch's yaw,
 _new_pose = tuple.__new__  # Pose(*values) without the NamedTuple's Python-level __new__
 
 
+#: What tyre_sample reads of each wheel's carrier: (mjData array, its row length, index
+#: in the row): cvel's w_x, w_y, w_z, v_x, v_y and xmat's r_00, r_10 (the body's x axis).
+_CARRIER_READ = (
+    *(("cvel", 6, k) for k in range(5)),
+    ("xmat", 9, 0),
+    ("xmat", 9, 3),
+)
+
+
 def _load_rows(wheels: list[int], addresses: list[int]) -> list[tuple[int, int]]:
     """``(wheel, efc row)`` of each contact on a wheel that has a constraint row, in the
     list's order: each contact's wheel (-1: none) and efc address (-1: no row)."""
@@ -155,12 +164,11 @@ class MuJoCoEngine:
         # One flat view over mjData's arrays from xfrc_applied to cvel (_buffer_view), and
         # the indices in it of what tyre_sample reads (one take, WHEELS order): the vehicle
         # tree's subtree centre of mass; per wheel its carrier's cvel (w_x, w_y, w_z, v_x,
-        # v_y); per carrier its x axis (xmat r_00, r_10) and centre of mass (xipos).
+        # v_y) and x axis (xmat r_00, r_10); per carrier its centre of mass (xipos).
         self._buffer, at = _buffer_view(d, "xfrc_applied", "cvel")
         self._sample_at = np.array(
             [at("subtree_com", 3 * lay.root_body + k) for k in range(3)]
-            + [at("cvel", 6 * b + k) for b in lay.carriers for k in range(5)]
-            + [at("xmat", 9 * b + k) for b in carriers for k in (0, 3)]
+            + [at(a, n * b + k) for b in lay.carriers for a, n, k in _CARRIER_READ]
             + [at("xipos", 3 * b + k) for b in carriers for k in range(3)]
         )
         self._com: list[float] = []  # the carriers' centres of mass of the last sample
@@ -419,22 +427,18 @@ class MuJoCoEngine:
             points = self._points_below([])
         self._points = points
         values = self._buffer.take(self._sample_at).tolist()
-        n_v = 3 + 5 * len(WHEELS)  # the centre of mass, then the carriers' cvel
+        n_v = 3 + len(_CARRIER_READ) * len(WHEELS)  # the centre of mass, then per wheel
         cx, cy, cz = values[:3]
-        axes = iter(values[n_v : n_v + 2 * len(self._carrier_ids)])
-        self._com = values[n_v + 2 * len(self._carrier_ids) :]
+        self._com = values[n_v:]
+        per_wheel = iter(values[3:n_v])
         sqrt = math.sqrt
-        heading = []  # (c, s) per carrier
-        for hx, hy in zip(axes, axes, strict=True):
-            norm = sqrt(hx * hx + hy * hy)
-            heading.append((hx / norm, hy / norm))
-        cvel = iter(values[3:n_v])
         out = []
-        for (px, py, pz), wx, wy, wz, vx, vy, slot, load in zip(
-            points, cvel, cvel, cvel, cvel, cvel, self._carrier_slot, self._loads, strict=True
+        for (px, py, pz), wx, wy, wz, vx, vy, hx, hy, load in zip(
+            points, *[per_wheel] * len(_CARRIER_READ), self._loads, strict=True
         ):
             rx, ry, rz = px - cx, py - cy, pz - cz
-            out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, *heading[slot], load)
+            norm = sqrt(hx * hx + hy * hy)
+            out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, hx / norm, hy / norm, load)
         return out
 
     def _points_below(self, pos: list[list[float]]) -> list[list[float]]:
