@@ -223,8 +223,8 @@ class TyreForces:
         self.u = [0.0] * len(self.wheels)  # lateral deflection per wheel, m
         self.integral = 0.0  # of the speed error, m
         self.saturated = [1.0] * len(self.wheels)  # last friction-circle factor per wheel
-        # Per wheel: its law's constants (_law_constants) and whether it is driven.
-        self._laws = [(n in DRIVEN, *_law_constants(tp)) for n, tp in enumerate(self.wheels)]
+        # Per wheel: its index, whether it is driven and its law's constants (_law_constants).
+        self._laws = [(n, n in DRIVEN, *_law_constants(tp)) for n, tp in enumerate(self.wheels)]
 
     def forces(self, sample: list[float], speed: float) -> list[float]:
         """The horizontal force on each wheel's carrier at its contact point, fixed frame.
@@ -250,8 +250,9 @@ class TyreForces:
             step.
         """
         dt = self.dt
-        sqrt, sin, copysign, hypot = math.sqrt, math.sin, math.copysign, math.hypot
-        out, u_new, saturated = [], [], []
+        sqrt, sin, copysign, hypot, two_pi = math.sqrt, math.sin, math.copysign, math.hypot, TWO_PI
+        out, u_new, saturated = [], [], [1.0] * len(self._laws)
+        u_next = u_new.append
         # The speed controller: the rear axle's mean carrier speed along the heading.
         i, j = 5 * DRIVEN[0], 5 * DRIVEN[1]
         v_b = 0.5 * (
@@ -263,7 +264,7 @@ class TyreForces:
         bound = 1.0
         per_wheel = zip(*[iter(sample)] * 5, strict=True)  # (v_x, v_y, c, s, F_z) per wheel
         for law, (vx, vy, c, s, f_z), un in zip(self._laws, per_wheel, self.u, strict=True):
-            driven, sigma, k, nominal, slope, zeta2, root, v_low, weight_1, mu, mu3 = law
+            n, driven, sigma, k, nominal, slope, zeta2, root, v_low, weight_1, mu, mu3 = law
             v_long = vx * c + vy * s
             v_lat = vy * c - vx * s
             a_long = abs(v_long)
@@ -278,31 +279,28 @@ class TyreForces:
                     root = sqrt(GRAVITY * k * sigma)
                 # damping_weight: x = min(|v_x| / v_low, 1), w(1) once (a NaN goes on)
                 x = a_long / v_low
-                w = weight_1 if x >= 1.0 else 1.0 - (x - sin(TWO_PI * x) / TWO_PI)
+                w = weight_1 if x >= 1.0 else 1.0 - (x - sin(two_pi * x) / two_pi)
                 z = un / sigma + zeta2 * w / root * rate
                 x = k * abs(z) / mu3  # brush_force: from x = 1 on, mu F_z (times 1.0)
                 if x >= 1.0:
                     f_y = -copysign(mu * f_z, z)
                 else:
                     f_y = -copysign(mu * f_z * (1.0 - (1.0 - x) ** 3), z)
-            u_new.append(un + dt * rate / (1.0 + dt * a_long / sigma))
+            u_next(un + dt * rate / (1.0 + dt * a_long / sigma))
             # friction_circle(f_x, f_y, f_z, mu): on a free wheel (f_x = 0) it never binds,
             # as the brush law's |F_y| is at most mu F_z, computed as this limit is
             if driven:
                 f_x = drive
                 limit = mu * f_z if f_z > 0.0 else 0.0
                 size = hypot(f_x, f_y)
-                if size <= limit:
-                    saturated.append(1.0)
-                else:
+                if size > limit or size != size:  # it binds (or NaN: as friction_circle)
                     scale = limit / size
                     f_x, f_y = f_x * scale, f_y * scale
-                    saturated.append(scale)
+                    saturated[n] = scale
                     if scale < bound:
                         bound = scale
             else:
                 f_x = 0.0
-                saturated.append(1.0)
             out += (f_x * c - f_y * s, f_x * s + f_y * c)
         self.u, self.saturated = u_new, saturated
         if bound >= 1.0:  # anti-windup: no integral while a driven wheel slides
