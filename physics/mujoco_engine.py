@@ -17,6 +17,7 @@ frictionless (``condim`` 1) and the adapter samples and applies for
 from __future__ import annotations
 
 import math
+import operator
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -33,6 +34,46 @@ __all__ = ["BRAKE_TORQUE", "MuJoCoEngine"]
 
 BRAKE_TORQUE = 1e5  # N m: frictionloss of every wheel spin and the hitch's yaw, braked
 _new_pose = tuple.__new__  # Pose(*values) without the NamedTuple's Python-level __new__
+
+
+#: What tyre_sample reads of each wheel's carrier: (mjData array, its row length, index
+#: in the row): cvel's w_x, w_y, w_z, v_x, v_y and xmat's r_00, r_10 (the body's x axis).
+_CARRIER_READ = (
+    *(("cvel", 6, k) for k in range(5)),
+    ("xmat", 9, 0),
+    ("xmat", 9, 3),
+)
+
+
+def _load_rows(wheels: list[int], addresses: list[int]) -> list[tuple[int, int]]:
+    """``(wheel, efc row)`` of each contact on a wheel that has a constraint row, in the
+    list's order: each contact's wheel (-1: none) and efc address (-1: no row)."""
+    return [(w, a) for w, a in zip(wheels, addresses, strict=True) if w >= 0 and a >= 0]
+
+
+def _buffer_view(d: mujoco.MjData, first: str, last: str) -> tuple[np.ndarray, Any]:
+    """One flat float64 view of mjData's arrays from ``first`` to the end of ``last``, and
+    ``at(name, i)``: the index in it of element ``i`` of the flat array ``name``.
+
+    MuJoCo allocates every array of mjData's main buffer in one block ("all pointers point
+    in it", ``mjData.buffer`` in mjdata.h), so the arrays between two of them are one span
+    of memory; one ``take`` of it reads several arrays at the price of one call. Each array
+    ``at`` names is checked to lie inside the span, at a whole number of float64s.
+    """
+    start = getattr(d, first).ctypes.data
+    end_array = getattr(d, last)
+    n = (end_array.ctypes.data + end_array.nbytes - start) // 8
+    flat = getattr(d, first).reshape(-1)
+    view = np.lib.stride_tricks.as_strided(flat, shape=(n,), strides=(8,), writeable=True)
+
+    def at(name: str, i: int) -> int:
+        a = getattr(d, name)
+        offset, rest = divmod(a.ctypes.data - start, 8)
+        if a.dtype != np.float64 or rest or offset < 0 or offset + a.size > n or i >= a.size:
+            raise RuntimeError(f"mjData.{name} is not in the span {first}..{last}")
+        return offset + i
+
+    return view, at
 
 
 class MuJoCoEngine:
@@ -84,13 +125,57 @@ class MuJoCoEngine:
         self._ctrl = d.ctrl
         self._i_sl, self._i_sr = lay.qadr["steer_left"], lay.qadr["steer_right"]
         self._i_hitch = lay.qadr["hitch"]
-        # The tyre contact's samples: views and ids kept for the life of ``self.data``.
         self._tyre = self.rig.tyre is not None
-        self._loads = [0.0] * len(WHEELS)  # normal load per wheel of the last solve, N
-        self._points = [[0.0, 0.0, 0.0] for _ in WHEELS]  # contact point per wheel
-        self._applied = [0.0] * (2 * len(WHEELS))  # the tyre forces last applied, N
-        self._carrier_ids = sorted(set(lay.carriers))
+        self._tyre_views(d, lay)
         check_read_back(self)
+
+    def _tyre_views(self, d: mujoco.MjData, lay: mujoco_world.Layout) -> None:
+        """The tyre contact's buffers, and the views and flat indices its sample and apply
+        read at every step (valid for the life of ``d``): so that each mjData array is read
+        with one ``take`` of what is needed of it, as plain floats."""
+        n_w = len(WHEELS)
+        self._loads = [0.0] * n_w  # normal load per wheel of the last solve, N
+        self._points = [[0.0, 0.0, 0.0] for _ in WHEELS]  # contact point per wheel
+        self._applied = [0.0] * (2 * n_w)  # the tyre forces last applied, N
+        # The contact list tyre_sample last mapped (its geom pairs' bytes), each contact's
+        # wheel (or -1), the index of each wheel's last contact in it (or -1), whether every
+        # wheel has one, and the flat indices of their points in ``contact.pos``.
+        self._geoms = b""
+        self._contact_wheel: list[int] = []
+        self._last_contact = [-1] * n_w
+        self._every_wheel = False
+        self._pick_points = operator.itemgetter(*range(n_w))  # each wheel's last contact
+        self._adrs_bytes = b""  # the list's efc addresses, as read
+        self._rows: list[tuple[int, int]] = []  # (wheel, efc row) of each wheel's contact
+        self._rows_ncon = 0  # the length of the list _load_rows was read on
+        # Views of the contact list's fields per number of contacts (_contact_fields).
+        self._contact_views: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._contact_start: int | None = None
+        # (wheel, efc row) of each wheel-floor contact with a row, in the list's order, of
+        # the current contact list as tyre_sample read it; None once the list may have
+        # changed (_cache_loads then reads the list itself).
+        self._load_rows: list[tuple[int, int]] | None = None
+        # The carriers, each body once (sorted ids), and the wheels on each (WHEELS order).
+        carriers = self._carrier_ids = sorted(set(lay.carriers))
+        self._carrier_slot = [carriers.index(b) for b in lay.carriers]
+        self._carrier_wheels = [
+            [n for n, c in enumerate(lay.carriers) if c == b] for b in carriers
+        ]  # fmt: skip
+        # One flat view over mjData's arrays from xfrc_applied to cvel (_buffer_view), and
+        # the indices in it of what tyre_sample reads (one take, WHEELS order): the vehicle
+        # tree's subtree centre of mass; per wheel its carrier's cvel (w_x, w_y, w_z, v_x,
+        # v_y) and x axis (xmat r_00, r_10); per carrier its centre of mass (xipos).
+        self._buffer, at = _buffer_view(d, "xfrc_applied", "cvel")
+        self._sample_at = np.array(
+            [at("subtree_com", 3 * lay.root_body + k) for k in range(3)]
+            + [at(a, n * b + k) for b in lay.carriers for a, n, k in _CARRIER_READ]
+            + [at("xipos", 3 * b + k) for b in carriers for k in range(3)]
+        )
+        self._com: list[float] = []  # the carriers' centres of mass of the last sample
+        # xfrc_applied of every carrier, (force, torque) rows, written with one assignment.
+        self._xfrc_at = np.array(
+            [at("xfrc_applied", 6 * b + k) for b in carriers for k in range(6)]
+        )
 
     def settings_in_use(self) -> dict[str, Any]:
         """The settings the compiled model holds (:func:`physics.mujoco_world.settings_in_use`)."""
@@ -197,6 +282,7 @@ class MuJoCoEngine:
         d.ctrl[:] = (start.steer_left, start.steer_right, spins["rear_left"], spins["rear_right"])
         mujoco.mj_forward(m, d)  # positions, contacts and velocities of the start state
         if self._tyre:
+            self._load_rows = None  # a new contact list
             self._cache_loads()
 
     # -- the loop ------------------------------------------------------------------------
@@ -237,6 +323,7 @@ class MuJoCoEngine:
         mujoco.mj_step2(m, d)
         if self._tyre:  # the contact forces of the solve just made, before the new list
             self._cache_loads()
+            self._load_rows = None  # mj_step1 makes a new contact list
         mujoco.mj_step1(m, d)
 
     # -- the tyre contact (physics.tyre_contact): sample and apply ------------------------
@@ -247,25 +334,67 @@ class MuJoCoEngine:
         :meth:`step` calls it between ``mj_step2`` and ``mj_step1``, so the tyre of the next
         step sees the load of the state one step old: an explicit normal load, like the
         forces. A second solve per step (as :meth:`_contacts` does for the diagnostics)
-        would double the step's cost.
+        would double the step's cost. The contacts' wheels and rows are those
+        :meth:`tyre_sample` read on the same list (the list the solve used), or read here
+        if no sample was taken on it. (A caller that moves the bodies and remakes the list
+        with ``mj_forward`` after :meth:`tyre_sample` must sample again before stepping.)
         """
         d = self.data
-        loads = self._loads
-        for n in range(len(loads)):
-            loads[n] = 0.0
+        loads = [0.0] * len(WHEELS)
+        rows = self._load_rows
         ncon = d.ncon
-        if not ncon:
-            return
-        con = d.contact
-        g1s, g2s = con.geom1[:ncon].tolist(), con.geom2[:ncon].tolist()
-        adrs = con.efc_address[:ncon].tolist()
-        efc = d.efc_force
+        if rows is not None and self._rows_ncon != ncon:  # not the list sampled: read it
+            rows = None
+        if rows is None and ncon:
+            geom, efc_address, _ = self._contact_fields(ncon)
+            self._map_contacts(geom)
+            rows = _load_rows(self._contact_wheel, efc_address.tolist())
+        if rows:
+            efc = d.efc_force.tolist()
+            for w, a in rows:
+                loads[w] += efc[a]
+        self._loads = loads
+
+    def _contact_fields(self, ncon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Views of the contact list's ``geom``, ``efc_address`` and ``pos`` when it has
+        ``ncon`` contacts, made once per ``ncon``.
+
+        MuJoCo puts the list at the start of mjData's arena at every collision
+        (``mj_clearEfc``: ``d->contact = (mjContact*) d->arena``, src/engine/engine_io.h), so
+        a view of ``ncon`` contacts stays the view of every later list of that length;
+        each new view is checked to start where the first did.
+        """
+        fields = self._contact_views.get(ncon)
+        if fields is None:
+            con = self.data.contact
+            fields = con.geom, con.efc_address, con.pos
+            start = fields[2].ctypes.data
+            if self._contact_start is None:
+                self._contact_start = start
+            elif start != self._contact_start:
+                raise RuntimeError("mjData.contact moved: the kept views would be stale")
+            self._contact_views[ncon] = fields
+        return fields
+
+    def _map_contacts(self, geom: np.ndarray) -> None:
+        """Map the contact list of geom pairs ``geom`` (``mjData.contact.geom``): each
+        contact's wheel (-1: not a wheel on the floor), each wheel's last contact (-1: none;
+        an itemgetter of them if every wheel has one), kept with the pairs (as bytes)."""
         floor, wheel_of = self._floor, self._wheel_of
-        for i in range(ncon):
-            g = g2s[i] if g1s[i] == floor else g1s[i] if g2s[i] == floor else -1
-            w = wheel_of[g] if g >= 0 else -1
-            if w >= 0 and adrs[i] >= 0:
-                loads[w] += float(efc[adrs[i]])
+        self._geoms = geom.tobytes()
+        self._adrs_bytes = b""  # the rows (wheel, efc row) are read again on this map
+        self._contact_wheel = [
+            wheel_of[g2] if g1 == floor else wheel_of[g1] if g2 == floor else -1
+            for g1, g2 in geom.tolist()
+        ]
+        last = [-1] * len(WHEELS)
+        for i, w in enumerate(self._contact_wheel):
+            if w >= 0:
+                last[w] = i
+        self._last_contact = last
+        self._every_wheel = min(last) >= 0
+        if self._every_wheel:
+            self._pick_points = operator.itemgetter(*last)
 
     def tyre_sample(self) -> list[float]:
         """Per wheel ``(v_x, v_y, c, s, F_z)`` of the current state (module docstring of
@@ -275,68 +404,82 @@ class MuJoCoEngine:
         The carrier's velocity at a point p is ``v + w x (p - c)`` from its ``cvel`` (angular,
         then linear at the subtree centre of mass c of the vehicle's tree, fixed-frame
         axes). A wheel without contact takes the point below its centre. Plain floats:
-        each array is read once with ``tolist``.
+        each array is read once, what is needed of it with one ``take``; the contact list's
+        wheels are mapped again only when its geom pairs change (they rarely do), and its
+        efc addresses read again only when they change.
         """
         d = self.data
-        lay = self.layout
-        points = self._points
-        found = [False] * len(points)
         ncon = d.ncon
         if ncon:
-            con = d.contact
-            g1s, g2s = con.geom1[:ncon].tolist(), con.geom2[:ncon].tolist()
-            pos = con.pos[:ncon].tolist()
-            floor, wheel_of = self._floor, self._wheel_of
-            for i in range(ncon):
-                g = g2s[i] if g1s[i] == floor else g1s[i] if g2s[i] == floor else -1
-                w = wheel_of[g] if g >= 0 else -1
-                if w >= 0:
-                    points[w] = pos[i]
-                    found[w] = True
-        if not all(found):
-            xpos = d.xpos.tolist()
-            for n, b in enumerate(lay.wheel_bodies):
-                if not found[n]:
-                    x, y, z = xpos[b]
-                    points[n] = [x, y, z - self._radii[n]]
-        cx, cy, cz = d.subtree_com[lay.root_body].tolist()
-        cvel, xmat = d.cvel.tolist(), d.xmat.tolist()
-        loads = self._loads
+            geom, adrs, pos = self._contact_fields(ncon)
+            if geom.tobytes() != self._geoms:
+                self._map_contacts(geom)
+            if adrs.tobytes() != self._adrs_bytes:
+                self._adrs_bytes = adrs.tobytes()
+                self._rows = _load_rows(self._contact_wheel, adrs.tolist())
+            self._load_rows, self._rows_ncon = self._rows, ncon
+            if self._every_wheel:  # the points, WHEELS order
+                points = self._pick_points(pos.tolist())
+            else:
+                points = self._points_below(pos.tolist())
+        else:
+            self._load_rows, self._rows_ncon = [], 0
+            points = self._points_below([])
+        self._points = points
+        values = self._buffer.take(self._sample_at).tolist()
+        n_v = 3 + len(_CARRIER_READ) * len(WHEELS)  # the centre of mass, then per wheel
+        cx, cy, cz = values[:3]
+        self._com = values[n_v:]
+        per_wheel = iter(values[3:n_v])
+        sqrt = math.sqrt
         out = []
-        for n, b in enumerate(lay.carriers):
-            wx, wy, wz, vx, vy, _ = cvel[b]
-            px, py, pz = points[n]
+        for (px, py, pz), wx, wy, wz, vx, vy, hx, hy, load in zip(
+            points, *[per_wheel] * len(_CARRIER_READ), self._loads, strict=True
+        ):
             rx, ry, rz = px - cx, py - cy, pz - cz
-            r = xmat[b]
-            hx, hy = r[0], r[3]
-            norm = math.sqrt(hx * hx + hy * hy)
-            out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, hx / norm, hy / norm, loads[n])
+            norm = sqrt(hx * hx + hy * hy)
+            out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, hx / norm, hy / norm, load)
+        return out
+
+    def _points_below(self, pos: list[list[float]]) -> list[list[float]]:
+        """Each wheel's contact point, WHEELS order, from the contacts' points ``pos``: its
+        last contact's, or the point below its centre if it has none."""
+        d, out = self.data, []
+        if len(pos) != len(self._contact_wheel):  # a list not mapped (none at all)
+            last = [-1] * len(WHEELS)
+        else:
+            last = self._last_contact
+        for n, i in enumerate(last):
+            if i >= 0:
+                out.append(pos[i])
+            else:
+                x, y, z = d.xpos[self.layout.wheel_bodies[n]].tolist()
+                out.append([x, y, z - self._radii[n]])
         return out
 
     def tyre_apply(self, forces: list[float]) -> None:
         """Apply per wheel ``(F_x, F_y)`` (N, fixed frame) at its contact point to its
         carrier, for the next step: ``xfrc_applied`` (force, and its moment ``(p - x_i) x F``
         about the body's centre of mass ``xipos``), every carrier's row rewritten each
-        step (``mj_step`` does not clear it)."""
-        d = self.data
+        step (``mj_step`` does not clear it), all rows in one assignment. The centres of
+        mass are those of the last :meth:`tyre_sample`, as are the points."""
         self._applied = forces
-        xfrc = d.xfrc_applied
-        acc = {b: [0.0] * 5 for b in self._carrier_ids}
-        com = d.xipos.tolist()
+        com = iter(self._com)
         points = self._points
-        for n, b in enumerate(self.layout.carriers):
-            fx, fy = forces[2 * n], forces[2 * n + 1]
-            px, py, pz = points[n]
-            cx, cy, cz = com[b]
-            rx, ry, rz = px - cx, py - cy, pz - cz
-            a = acc[b]
-            a[0] += fx
-            a[1] += fy
-            a[2] -= rz * fy  # (r x F) with F = (fx, fy, 0)
-            a[3] += rz * fx
-            a[4] += rx * fy - ry * fx
-        for b, (fx, fy, tx, ty, tz) in acc.items():
-            xfrc[b] = (fx, fy, 0.0, tx, ty, tz)
+        rows = []  # (force, torque) per carrier, the sums over its wheels in WHEELS order
+        for cx, cy, cz, wheels in zip(com, com, com, self._carrier_wheels, strict=True):
+            fx_b = fy_b = tx = ty = tz = 0.0
+            for n in wheels:
+                fx, fy = forces[2 * n], forces[2 * n + 1]
+                px, py, pz = points[n]
+                rx, ry, rz = px - cx, py - cy, pz - cz
+                fx_b += fx
+                fy_b += fy
+                tx -= rz * fy  # (r x F) with F = (fx, fy, 0)
+                ty += rz * fx
+                tz += rx * fy - ry * fx
+            rows += (fx_b, fy_b, 0.0, tx, ty, tz)
+        self._buffer[self._xfrc_at] = rows
 
     # -- diagnostics ------------------------------------------------------------------------
     def _contacts(self) -> tuple[list, list, list]:
