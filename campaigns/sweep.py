@@ -512,6 +512,7 @@ def _converged_search(
     tol: float,
     refine: bool = True,
     bracket: float = BRACKET,
+    lower_first: bool = False,
 ):
     """The step-converged bracket of one engine, as a generator.
 
@@ -522,10 +523,10 @@ def _converged_search(
     the grid ``ladder`` (speeds in order of |V|) while the converged figures put the
     crossing outside it, then refines by trisection to ``bracket`` (:data:`BRACKET`). The
     settings spread runs the same search on default-step rows (:func:`_settings_spread`).
+    With ``lower_first`` it runs the lower end alone first and the upper one only where the
+    lower passes (for a start next to the crossing, a refined bracket: one run at the
+    converge steps fewer where the converged crossing lies below it).
     """
-    got = yield [v for v in (lo, hi) if v is not None]
-    c_lo = got.get(lo) if lo is not None else None
-    c_hi = got.get(hi) if hi is not None else None
 
     def below(v: float) -> float | None:
         lower = [u for u in ladder if abs(u) < abs(v)]
@@ -534,6 +535,19 @@ def _converged_search(
     def above(v: float) -> float | None:
         higher = [u for u in ladder if abs(u) > abs(v)]
         return higher[0] if higher else None
+
+    if lower_first and lo is not None and hi is not None:
+        # The lower end alone first: where its figure exceeds, the upper end is not needed
+        # (the search moves down), one run at the converge steps saved.
+        c_lo = (yield [lo])[lo]
+        c_hi = None if c_lo.exceeds(tol) else (yield [hi])[hi]
+        if c_hi is None:
+            c_hi, v = c_lo, below(c_lo.speed)
+            c_lo = None if v is None else (yield [v])[v]
+    else:
+        got = yield [v for v in (lo, hi) if v is not None]
+        c_lo = got.get(lo) if lo is not None else None
+        c_hi = got.get(hi) if hi is not None else None
 
     while c_lo is not None and c_lo.exceeds(tol):  # the crossing is lower: move down
         c_hi, v = c_lo, below(c_lo.speed)
@@ -941,8 +955,9 @@ class _Sweep:
                 lo, hi = final.get(("refinement", e), brackets[e])
                 lo_v, hi_v = (lo.speed if lo else None), (hi.speed if hi else None)
                 later[("converge", e)] = _converged_search(
-                    lo_v, hi_v, _fine_ladder(lo_v, hi_v, ladder), tolerance, refine
-                )
+                    lo_v, hi_v, _fine_ladder(lo_v, hi_v, ladder), tolerance, refine,
+                    lower_first=True,
+                )  # fmt: skip
             final |= self._advance(later)
         vmax = max(abs(v) for v in speeds)
         limits = {

@@ -260,9 +260,9 @@ def _conv(v, figure, c=1.0, status="ok", engine="pybullet"):
     return Convergence(engine, v, STEPS, rows, 1.0)
 
 
-def _search(lo, hi, figure, ladder, tol=0.05):
+def _search(lo, hi, figure, ladder, tol=0.05, **kw):
     """Drive the converged search with figure(v); returns (lo, hi, speeds run per round)."""
-    gen = _converged_search(lo, hi, ladder, tol)
+    gen = _converged_search(lo, hi, ladder, tol, **kw)
     rounds, got = [], None
     try:
         vs = next(gen)
@@ -291,6 +291,23 @@ def test_the_converged_search_moves_down_when_the_first_bracket_fails():
     c_lo, c_hi, rounds = _search(5.0, 6.0, lambda v: _conv(v, 0.02 * v), LADDER)
     assert rounds[:4] == [[5.0, 6.0], [4.0], [3.0], [2.0]]
     assert c_lo.speed <= 2.5 < c_hi.speed
+
+
+def test_from_a_refined_bracket_the_lower_end_runs_first():
+    """``lower_first`` (the tyre section's engines, started next to the crossing): where
+    the lower end already exceeds, the upper one is never run at the converge steps."""
+    fine = (1.38, 1.42, 1.46, 1.50, 1.54)
+
+    def f(crossing):
+        return lambda v: _conv(v, 0.05 * (v / crossing) ** 2)
+
+    down = _search(1.46, 1.50, f(1.44), fine, lower_first=True)
+    assert down[2] == [[1.46], [1.42]] and (down[0].speed, down[1].speed) == (1.42, 1.46)
+    up = _search(1.42, 1.46, f(1.52), fine, lower_first=True)
+    assert up[2] == [[1.42], [1.46], [1.50], [1.54]]
+    assert (up[0].speed, up[1].speed) == (1.50, 1.54)
+    both = _search(1.42, 1.46, f(1.44), fine, lower_first=True)
+    assert both[2] == [[1.42], [1.46]] and (both[0].speed, both[1].speed) == (1.42, 1.46)
 
 
 def test_not_reached_and_below_the_slowest():
