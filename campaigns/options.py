@@ -23,6 +23,7 @@ from study.executors import MAX_JOBS
 __all__ = [
     "BRUSH_OPTIONS",
     "CONTACT_OPTIONS",
+    "DEFAULT_CONTACT",
     "EIGEN_SPEEDS",
     "ENGINE_CHOICES",
     "MASS_OPTIONS",
@@ -55,6 +56,8 @@ __all__ = [
     "positive_float",
     "positive_int",
     "relaxation_length",
+    "resolve_contact",
+    "scaled_settings",
     "scenario",
     "steering",
     "tyre_contact",
@@ -203,8 +206,8 @@ def add_vehicle(p: argparse.ArgumentParser) -> None:
         "--hitch",
         type=number,
         default=0.42,
-        help="hitch h behind B, m (negative: ahead of B, a fifth wheel ahead of the drive axle; "
-        "the kinematic and dynamic models only)",
+        help="hitch h behind B, m (negative: ahead of B, a fifth wheel ahead of the drive "
+        "axle, on every model)",
     )
     g.add_argument("--l2", type=positive_float, default=1.60, help="trailer length C-D, m")
 
@@ -471,6 +474,19 @@ CONTACT_OPTIONS = ("cornering_coefficient", "load_sensitivity")
 SHARED_TYRE_OPTIONS = ("tyre_preset", "tyre_friction", "relaxation_length")
 
 
+#: The rigid bodies' contact where ``--contact`` is not given: the brush tyre, a real
+#: vehicle's (issue 24); ``--contact engine`` is each engine's own wheel-ground contact.
+DEFAULT_CONTACT = "tyre"
+
+
+def resolve_contact(a, rigid: bool = True) -> None:
+    """Put :data:`DEFAULT_CONTACT` in ``a.contact`` where the command runs a rigid body
+    (``rigid``) and none was given; ``a.contact_given`` keeps whether one was."""
+    a.contact_given = getattr(a, "contact", None) is not None
+    if not a.contact_given and rigid:
+        a.contact = DEFAULT_CONTACT
+
+
 def add_contact(p: argparse.ArgumentParser, shared: bool = True) -> None:
     """``--contact`` and the rigid bodies' tyre; with ``shared=False`` (a command without
     the dynamic model's options) also ``--tyre-preset``, ``--tyre-friction`` and
@@ -483,11 +499,11 @@ def add_contact(p: argparse.ArgumentParser, shared: bool = True) -> None:
         "--contact",
         choices=CONTACTS,
         default=None,
-        help="engine (the default): the engine's own contact, with --friction; tyre: the "
-        "contact carries the normal force only, and the brush tyre of physics/tyre.py "
-        "(a relaxing deflection per wheel, k times each wheel's load from the engine, a "
-        "speed controller on the driven wheels) the rest; on both engines. Tyre "
-        "options: --tyre-preset, --cornering-coefficient, "
+        help="tyre (the default; sweep: both, one section each): the contact carries the "
+        "normal force only, and the brush tyre of physics/tyre.py (a relaxing deflection "
+        "per wheel, k times each wheel's load from the engine, a speed controller on the "
+        "driven wheels) the rest, on both engines; engine: the engine's own contact, with "
+        "--friction. Tyre options: --tyre-preset, --cornering-coefficient, "
         "--tyre-friction, --relaxation-length, --load-sensitivity",
     )
     g.add_argument(
@@ -543,8 +559,8 @@ def add_contact(p: argparse.ArgumentParser, shared: bool = True) -> None:
 
 def tyre_contact(a, build=None):
     """The rigid bodies' tyre (:class:`physics.tyre_contact.TyreContact`) the options give,
-    or None for ``--contact engine`` (the default); UserError for an option that does not
-    fit the contact."""
+    or None for ``--contact engine`` (or no ``--contact`` where :func:`resolve_contact` has
+    not put the default in); UserError for an option that does not fit the contact."""
     from physics.tyre import LoadSensitivity
     from physics.tyre_contact import TyreContact
 
@@ -561,9 +577,11 @@ def tyre_contact(a, build=None):
                 )
         return None
     if getattr(a, "friction", None) is not None:
+        default = "" if getattr(a, "contact_given", True) else " (the default)"
         raise UserError(
-            f"--friction {a.friction:g} is not allowed with --contact tyre: it is the engine "
-            "contact's friction (give the tyre's with --tyre-friction)"
+            f"--friction {a.friction:g} is not allowed with --contact tyre{default}: it is "
+            "the engine contact's friction (give the tyre's with --tyre-friction, or "
+            "--contact engine)"
         )
     build = build or vehicle_build(a)
     radii = tuple(build.wheel_radius(axle) for axle in ("front", "rear", "trailer"))
@@ -807,12 +825,16 @@ def given(a, fields: dict[str, tuple[str, object]]) -> dict[str, object]:
 
 
 def physics_settings(a):
+    """The rigid bodies' settings: the options given, else the defaults scaled with the
+    vehicle preset's build (:mod:`physics.scaling`; exactly the defaults for table3, and
+    for a mass given on the command line, which varies the one vehicle)."""
     from physics.settings import PhysicsSettings
 
     same = float
     tyre = tyre_contact(a)
     extra = {} if tyre is None else {"tyre": tyre}
-    return PhysicsSettings.from_options(**extra, **given(a, {
+    extra |= scaled_settings(a)
+    return PhysicsSettings.from_options(**extra | given(a, {
         "time_step": ("time_step", same),
         "friction": ("friction", same),
         "steer_rate": ("steer_rate", math.radians),  # deg/s on the command line
@@ -826,6 +848,20 @@ def physics_settings(a):
         "iterations": ("iterations", int),
         "steer_kp": ("steer_kp", same),
     }))  # fmt: skip
+
+
+def scaled_settings(a) -> dict[str, float]:
+    """The engine settings :func:`physics.scaling.engine_settings` gives the vehicle
+    preset's build (none for a preset without one)."""
+    from physics.rig import VehicleBuild
+    from physics.scaling import engine_settings
+    from physics.vehicle_presets import vehicle_preset
+
+    name = getattr(a, "vehicle", None)
+    preset = None if name is None else vehicle_preset(name)
+    if preset is not None and preset.build is None:
+        return {}
+    return engine_settings(VehicleBuild(**(preset.build if preset else {})))
 
 
 def vehicle_build(a):

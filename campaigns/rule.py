@@ -413,11 +413,11 @@ def load_rule_spec(path: str | Path) -> RuleSpec:
                 f"{where}: [rule] spot[{i}] = {p!r} is not allowed: must be a combination "
                 "of the study's vehicles, tyres and manoeuvres"
             )
-        if vehicle_preset(key[0]).build is None or vehicle_preset(key[0]).h < 0:
+        if not _on_engines(key[0]):
             raise InputError(
                 f"{where}: [rule] spot[{i}] vehicle = {key[0]!r} is not allowed: the engines "
                 f"run only {', '.join(n for n in VEHICLE_NAMES if _on_engines(n))} (a rigid-"
-                "body build, h >= 0: docs/presets.md)"
+                "body build: docs/presets.md)"
             )
         spot.append(SpotPoint(*key))
     return RuleSpec(
@@ -427,8 +427,8 @@ def load_rule_spec(path: str | Path) -> RuleSpec:
 
 
 def _on_engines(name: str) -> bool:
-    p = vehicle_preset(name)
-    return p.build is not None and p.h >= 0
+    """The engines run the preset: it has a rigid-body build (h < 0 included)."""
+    return vehicle_preset(name).build is not None
 
 
 # -- the limits -------------------------------------------------------------------------

@@ -145,9 +145,9 @@ def test_a_search_runs_through_the_journal_and_resumes(tmp_path, capsys, monkeyp
          "speeds = [2.0, 1.0] is not allowed"),
         ("[rule]\nvehicles = ['table3']\ntyres = ['road-radial-mid']\nmanoeuvres = ['x']\n",
          "manoeuvres[0] = 'x' is not allowed"),
-        ("[rule]\nvehicles = ['chrono-kraz-semitrailer']\ntyres = ['road-radial-mid']\n"
-         "spot = [{vehicle = 'chrono-kraz-semitrailer', tyre = 'road-radial-mid', "
-         "manoeuvre = 'lane-change'}]\n", "spot[0] vehicle = 'chrono-kraz-semitrailer' is not"),
+        ("[rule]\nvehicles = ['chrono-sedan-trailer']\ntyres = ['road-radial-mid']\n"
+         "spot = [{vehicle = 'chrono-sedan-trailer', tyre = 'road-radial-mid', "
+         "manoeuvre = 'lane-change'}]\n", "spot[0] vehicle = 'chrono-sedan-trailer' is not"),
         ("[rule]\nvehicles = ['table3']\ntyres = ['road-radial-mid']\nspeed = [1.0]\n",
          "[rule] speed is not allowed"),
     ],
@@ -166,4 +166,4 @@ def test_the_study_file_in_studies_loads():
     spec = load_rule_spec(Path(__file__).resolve().parents[1] / "studies" / "rule.toml")
     assert len(spec.vehicles) >= 3 and len(spec.tyres) >= 3
     assert spec.manoeuvres[:2] == ("lane-change", "steady-turn")
-    assert all(vehicle_preset(p.vehicle).h >= 0 for p in spec.spot)
+    assert all(vehicle_preset(p.vehicle).build is not None for p in spec.spot)

@@ -73,6 +73,8 @@ def sweep_run(tmp_path_factory):
     d = tmp_path_factory.mktemp("sweep")
     argv = [
         "sweep",
+        "--contact",
+        "engine",
         "--speeds",
         "1",
         "3",
@@ -155,6 +157,8 @@ def test_a_run_forced_to_fail_is_a_status_row(tmp_path, capsys):
     code = main(
         [
             "sweep",
+            "--contact",
+            "engine",
             "--speeds",
             "-0.5",
             "--open-loop-steer",
@@ -183,8 +187,8 @@ def test_a_run_forced_to_fail_is_a_status_row(tmp_path, capsys):
         ("mujoco", "jackknife"), ("pybullet", "jackknife"),
     ]  # fmt: skip
     assert "jackknife" in out
-    assert "limit speed (pybullet): below 0.50 m/s" in out
-    assert "limit speed (mujoco): below 0.50 m/s" in out  # both engines by default
+    assert "limit speed (pybullet, engine contact, not a tyre): below 0.50 m/s" in out
+    assert "limit speed (mujoco, engine contact, not a tyre): below 0.50 m/s" in out
 
 
 def test_an_interrupted_sweep_keeps_the_finished_rows(tmp_path, monkeypatch, capsys):
@@ -203,6 +207,8 @@ def test_an_interrupted_sweep_keeps_the_finished_rows(tmp_path, monkeypatch, cap
     code = main(
         [
             "sweep",
+            "--contact",
+            "engine",
             "--speeds",
             "2",
             "4",
@@ -254,9 +260,9 @@ def _conv(v, figure, c=1.0, status="ok", engine="pybullet"):
     return Convergence(engine, v, STEPS, rows, 1.0)
 
 
-def _search(lo, hi, figure, ladder, tol=0.05):
+def _search(lo, hi, figure, ladder, tol=0.05, **kw):
     """Drive the converged search with figure(v); returns (lo, hi, speeds run per round)."""
-    gen = _converged_search(lo, hi, ladder, tol)
+    gen = _converged_search(lo, hi, ladder, tol, **kw)
     rounds, got = [], None
     try:
         vs = next(gen)
@@ -285,6 +291,23 @@ def test_the_converged_search_moves_down_when_the_first_bracket_fails():
     c_lo, c_hi, rounds = _search(5.0, 6.0, lambda v: _conv(v, 0.02 * v), LADDER)
     assert rounds[:4] == [[5.0, 6.0], [4.0], [3.0], [2.0]]
     assert c_lo.speed <= 2.5 < c_hi.speed
+
+
+def test_from_a_refined_bracket_the_lower_end_runs_first():
+    """``lower_first`` (the tyre section's engines, started next to the crossing): where
+    the lower end already exceeds, the upper one is never run at the converge steps."""
+    fine = (1.38, 1.42, 1.46, 1.50, 1.54)
+
+    def f(crossing):
+        return lambda v: _conv(v, 0.05 * (v / crossing) ** 2)
+
+    down = _search(1.46, 1.50, f(1.44), fine, lower_first=True)
+    assert down[2] == [[1.46], [1.42]] and (down[0].speed, down[1].speed) == (1.42, 1.46)
+    up = _search(1.42, 1.46, f(1.52), fine, lower_first=True)
+    assert up[2] == [[1.42], [1.46], [1.50], [1.54]]
+    assert (up[0].speed, up[1].speed) == (1.50, 1.54)
+    both = _search(1.42, 1.46, f(1.44), fine, lower_first=True)
+    assert both[2] == [[1.42], [1.46]] and (both[0].speed, both[1].speed) == (1.42, 1.46)
 
 
 def test_not_reached_and_below_the_slowest():
@@ -444,7 +467,8 @@ def converged_run(tmp_path_factory):
     check reports the limit not step-converged.
     """
     d = tmp_path_factory.mktemp("converged")
-    argv = "sweep --speeds 1 4 6 8 --tolerance 0.006 --distance 5 --jobs 2 --models pybullet"
+    argv = "sweep --contact engine --speeds 1 4 6 8 --tolerance 0.006 --distance 5 --jobs 2"
+    argv += " --models pybullet"
     argv = [*argv.split(), "--no-progress", "--no-settings-spread", "--json", str(d / "s.json")]
     argv += ["--csv", "", "--rrd", ""]
     out = io.StringIO()
@@ -487,7 +511,8 @@ def test_the_converged_limit_moves_out_of_the_first_bracket(converged_run):
         assert second["verdict"] == "monotone" and 1.5 < second["observed_order"] < 2.3
     assert lim["line"] in out
     assert re.search(
-        r"limit speed \(pybullet\): \d\.\d\d m/s \(tolerance 0\.006 m, between \d\.\d\d and "
+        r"limit speed \(pybullet, engine contact, not a tyre\): \d\.\d\d m/s \(tolerance "
+        r"0\.006 m, between \d\.\d\d and "
         r"\d\.\d\d m/s, not step-converged \(triples disagree at A: 240/480/960 diverging "
         r"\(R = 1\.\d+\), 480/960/1920 p = 1\.\d\d\), 4\.\d\d m/s at the default 240 steps per "
         r"s, peak a_y \d\.\d{3} mu g, peak slip \d+\.\d\d deg\)$",
