@@ -77,6 +77,7 @@ from kinematic.params import Scenario, VehicleParams
 from kinematic.scenarios import SETTLE, STEADY_RADIUS, lane_change, steady_turn
 from kinematic.trajectory import Trajectory
 from physics.dynamic import BrushTyre, brush_tyre, tyre_preset
+from physics.engine import engine_names
 from physics.rig import VehicleBuild
 from physics.settings import PhysicsSettings
 from physics.tyre_presets import canonical_preset, tyre_preset_spec
@@ -329,7 +330,7 @@ class RuleSpec:
     tyres: tuple[str, ...]
     manoeuvres: tuple[str, ...] = DEFAULT_MANOEUVRES
     speeds: tuple[float, ...] = DEFAULT_SPEEDS
-    engines: tuple[str, ...] = ("pybullet", "mujoco")
+    engines: tuple[str, ...] = field(default_factory=engine_names)
     spot: tuple[SpotPoint, ...] = ()
     source: str = "<spec>"
     name: str = "rule"
@@ -389,7 +390,7 @@ def load_rule_spec(path: str | Path) -> RuleSpec:
     manoeuvres = _names(
         where, "manoeuvres", rule.get("manoeuvres", list(DEFAULT_MANOEUVRES)), _manoeuvre
     )
-    engines = _names(where, "engines", rule.get("engines", ["pybullet", "mujoco"]), _engine)
+    engines = _names(where, "engines", rule.get("engines", list(engine_names())), _engine)
     speeds = rule.get("speeds", list(DEFAULT_SPEEDS))
     if (
         not isinstance(speeds, list) or len(speeds) < 2

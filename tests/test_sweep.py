@@ -129,7 +129,7 @@ def test_sweep_brackets_the_limit_between_the_two_speeds(sweep_run, capsys):
 def test_sweep_plot_is_a_png_of_the_run(tmp_path):
     pytest.importorskip("matplotlib", reason="--plot needs matplotlib (the plot extra)")
     path = tmp_path / "plots" / "s.png"  # its directory is created, as for every output
-    argv = "sweep --speeds 2 4 --distance 5 --jobs 1 --no-progress".split()
+    argv = "sweep --contact engine --speeds 2 4 --distance 5 --jobs 1 --no-progress".split()
     assert main([*argv, "--json", "", "--csv", "", "--rrd", "", "--plot", str(path)]) == 0
     png = path.read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
