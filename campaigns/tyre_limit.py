@@ -12,8 +12,9 @@ each engine with the tyre contact (:mod:`physics.tyre_contact`). The searches ar
 2. the dynamic model at each end of the preset's band (``band.lo``, ``band.hi``: the
    low-k and high-k (k, mu) pairs of its source). Each search starts from two speeds
    :data:`SEED_SPREAD` either side of the mid limit times ``sqrt(k_end / k_mid)``, the
-   scaling of a deviation that depends on V^2 / C only (docs/tyre.md), and falls back on
-   the grid where those two do not bracket the crossing;
+   scaling of a deviation that depends on V^2 / C only (docs/tyre.md); where those two do
+   not bracket the crossing it moves to the bracket next to them, twice as wide (up to
+   :data:`SEED_MOVES` times), then falls back on the grid;
 3. the dynamic model's integrator tolerance: the mid limit's bracket ends run again with
    ``rtol`` divided by :data:`TIGHTEN`; the crossing moves by the tolerance effect (taken
    for the band ends in proportion to their speed), and U = sqrt((half the bracket)^2 +
@@ -76,6 +77,10 @@ __all__ = [
 TYRE_SPEEDS = DEFAULT_SPEEDS
 #: Relative distance of a seeded search's two first speeds from the predicted limit.
 SEED_SPREAD = 0.05
+#: Which engine's status a seeded search of several engines follows (the first).
+_SEED_ORDER = {"below_slowest": 0, "not_reached": 1, "found": 2}
+#: How often a seeded search moves its two speeds before it falls back on the grid.
+SEED_MOVES = 3
 #: Grid speeds run at a time; the grid stops after the chunk where every model exceeds.
 GRID_CHUNK = 2
 #: The factor by which the dynamic model's rtol is tightened to measure its effect.
@@ -311,12 +316,21 @@ def _seeded(
     predicted: float | None, search, grid: Sequence[float]
 ) -> tuple[SweepResult, LimitSpeed]:
     """``search(speeds)`` from the two speeds :data:`SEED_SPREAD` either side of
-    ``predicted``; again on ``grid`` where they do not bracket the crossing."""
+    ``predicted``; where both exceed (or both pass), again from a bracket below (above)
+    them, up to :data:`SEED_MOVES` times; then on ``grid``."""
     if predicted is not None:
-        seeds = [round(predicted * (1 - SEED_SPREAD), 3), round(predicted * (1 + SEED_SPREAD), 3)]
-        res, lim = search(seeds)
-        if lim.status == "found":
-            return res, lim
+        lo, hi = predicted * (1 - SEED_SPREAD), predicted * (1 + SEED_SPREAD)
+        for _ in range(SEED_MOVES):
+            res, lim = search([round(lo, 3), round(hi, 3)])
+            if lim.status == "found":
+                return res, lim
+            step = 4 * SEED_SPREAD  # a bracket twice as wide, next to the last one
+            if lim.status == "below_slowest":
+                lo, hi = lo * (1 - step), lo
+            elif lim.lo is not None:  # not reached, but every speed run passed
+                lo, hi = hi, hi * (1 + step)
+            else:
+                break
     return search(list(grid))
 
 
@@ -463,11 +477,10 @@ def tyre_limits(
 
             def eng_search(speeds):
                 res = sweep(speeds, None, tuple(engines), converge_steps)
-                ok = all(res.limits[e].status == "found" for e in res.limits)
-                # one LimitSpeed stands for the lot: "found" only if every engine's is
-                return res, res.limits[engines[0]] if ok else dataclasses.replace(
-                    res.limits[engines[0]], reached=False
-                )
+                # One LimitSpeed stands for the lot: an engine's that was not found (one
+                # below the slowest speed first, so the seeds move down), else the first.
+                lims = sorted(res.limits.values(), key=lambda m: _SEED_ORDER[m.status])
+                return res, lims[0]
 
             pred = abs(mid.speed) if mid.status == "found" else None
             res, _ = _seeded(pred, eng_search, speeds)

@@ -70,13 +70,14 @@ def test_without_a_limit_there_is_no_safe_figure_and_the_line_says_whose():
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
-    """``sweep --quick`` on a 10 m lane change with MuJoCo, to 2 cm: the dynamic model's
-    three searches and its tolerance runs, and MuJoCo at the default step. Measured: dynamic
-    1.02 m/s (1.00-1.04), band 0.83-1.18 m/s, rtol x1/100 moves it 3.3e-11 m/s; MuJoCo
-    0.99 m/s (0.97-1.00); closing line up to 0.79 m/s."""
+    """``sweep --quick`` on the first 6 m of the lane change with MuJoCo, to 1 cm: the
+    dynamic model's three searches and its tolerance runs, and MuJoCo at the default step
+    (its seeds, 5 % either side of the dynamic model's limit, both exceed: it moves down
+    once). Measured: dynamic 0.92 m/s (0.90-0.93), band 0.75-1.06 m/s, rtol x1/100 moves it
+    2.1e-12 m/s; MuJoCo 0.86 m/s (0.85-0.87); closing line up to 0.69 m/s."""
     d = tmp_path_factory.mktemp("quick")
-    argv = ["sweep", "--quick", "--models", "mujoco", "--distance", "10", "--tolerance",
-            "0.02", "--speeds", "0.9", "1.2", "--jobs", "2", "--no-progress", "--rrd",
+    argv = ["sweep", "--quick", "--models", "mujoco", "--distance", "6", "--tolerance",
+            "0.01", "--speeds", "0.9", "1.2", "--jobs", "2", "--no-progress", "--rrd",
             str(d / "s.rrd"), "--json", str(d / "s.json"), "--csv", str(d / "s.csv")]  # fmt: skip
     import contextlib
     import io
@@ -92,7 +93,7 @@ def test_quick_prints_a_line_per_model_and_the_closing_line(quick):
     out, *_ = quick
     num = r"\d\.\d\d"
     assert re.search(
-        rf"^limit speed \(dynamic, tyre tractor-bias-mid\): {num} m/s \(tolerance 0\.020 m, "
+        rf"^limit speed \(dynamic, tyre tractor-bias-mid\): {num} m/s \(tolerance 0\.010 m, "
         rf"between {num} and {num} m/s, \+- 0\.\d{{3}} m/s \(half the bracket and the "
         r"integrator's tolerance: rtol 1e-09 tightened x100 moves it \S+ m/s\), band "
         rf"{num}-{num} m/s over k = 1\.75-3\.53 per rad, peak a_y 0\.\d{{3}} mu g, peak slip "
@@ -101,15 +102,15 @@ def test_quick_prints_a_line_per_model_and_the_closing_line(quick):
         re.M,
     ), out
     assert re.search(
-        rf"^limit speed \(mujoco, tyre tractor-bias-mid\): {num} m/s \(tolerance 0\.020 m, "
+        rf"^limit speed \(mujoco, tyre tractor-bias-mid\): {num} m/s \(tolerance 0\.010 m, "
         rf"between {num} and {num} m/s, not step-converged|^limit speed \(mujoco, tyre "
-        rf"tractor-bias-mid\): {num} m/s \(tolerance 0\.020 m, between {num} and {num} m/s, "
+        rf"tractor-bias-mid\): {num} m/s \(tolerance 0\.010 m, between {num} and {num} m/s, "
         rf"band {num}-{num} m/s \(the dynamic model's, scaled\)",
         out,
         re.M,
     ), out
     assert "engine contact, not a tyre" not in out  # --quick: no engine section
-    last = [ln for ln in out.splitlines() if ln.startswith("kinematic model within 2 cm")]
+    last = [ln for ln in out.splitlines() if ln.startswith("kinematic model within 1 cm")]
     assert len(last) == 1 and "on tractor-bias tyres" in last[0], out
 
 
@@ -129,16 +130,17 @@ def test_quick_json_fills_every_field_for_every_model(quick):
         for key in ("k", "mu", "sigma", "load_sensitivity"):
             assert key in m["tyre"]
     dyn, mj = tyre["models"]["dynamic"], tyre["models"]["mujoco"]
-    # The band follows V^2 / C: lo / mid = sqrt(1.75 / 2.64) = 0.814 (measured 0.814).
-    assert dyn["band"]["lo"] / dyn["limit"] == pytest.approx(math.sqrt(1.75 / 2.64), rel=0.02)
-    assert dyn["band"]["hi"] / dyn["limit"] == pytest.approx(math.sqrt(3.53 / 2.64), rel=0.02)
+    # The band follows V^2 / C: lo / mid = sqrt(1.75 / 2.64) = 0.8142 (measured 0.8159,
+    # +0.2 %), hi / mid = sqrt(3.53 / 2.64) = 1.1563 (measured 1.1550, -0.1 %).
+    assert dyn["band"]["lo"] / dyn["limit"] == pytest.approx(math.sqrt(1.75 / 2.64), rel=0.005)
+    assert dyn["band"]["hi"] / dyn["limit"] == pytest.approx(math.sqrt(3.53 / 2.64), rel=0.005)
     assert dyn["uncertainty"] >= 0.5 * (dyn["upper"] - dyn["lower"])
-    assert dyn["tolerance_effect"] < 1e-6  # measured 3.3e-11 m/s
+    assert dyn["tolerance_effect"] < 1e-9  # measured 2.1e-12 m/s
     assert mj["uncertainty"] is None  # the default step only: no U
     assert mj["band"]["scaled_from_dynamic"] is True
-    assert abs(mj["limit"] / dyn["limit"] - 1.0) < 0.08  # measured -3 %
+    assert abs(mj["limit"] / dyn["limit"] - 1.0) < 0.15  # measured -5.8 % over 6 m
     assert tyre["safe_speed"] < min(dyn["band"]["lo"], mj["band"]["lo"])
-    assert tyre["closing_line"].startswith("kinematic model within 2 cm")
+    assert tyre["closing_line"].startswith("kinematic model within 1 cm")
 
 
 def test_quick_csv_names_the_section_of_each_row(quick):
