@@ -204,11 +204,14 @@ class TyreAnswer:
         if lim.peak_slip_deg is not None:
             parts.append(f"peak slip {lim.peak_slip_deg:.2f} deg")
         inner = ", ".join(parts)
+        rev = " in reverse" if any(v is not None and v < 0 for v in (lim.lo, lim.hi)) else ""
         if lim.status == "not_reached":
-            return f"{head} not reached up to {lim.max_speed:.2f} m/s ({inner})"
+            return f"{head} not reached up to {lim.max_speed:.2f} m/s{rev} ({inner})"
         if lim.status == "below_slowest":
-            return f"{head} below {abs(lim.hi):.2f} m/s ({inner}, exceeded at the slowest speed)"
-        return f"{head} {abs(lim.speed):.2f} m/s ({inner})"
+            return (
+                f"{head} below {abs(lim.hi):.2f} m/s{rev} ({inner}, exceeded at the slowest speed)"
+            )
+        return f"{head} {abs(lim.speed):.2f} m/s{rev} ({inner})"
 
     def lines(self) -> list[str]:
         return [self.model_line(m) for m in self.limits.values()]
@@ -316,8 +319,9 @@ def _seeded(
     predicted: float | None, search, grid: Sequence[float]
 ) -> tuple[SweepResult, LimitSpeed]:
     """``search(speeds)`` from the two speeds :data:`SEED_SPREAD` either side of
-    ``predicted``; where both exceed (or both pass), again from a bracket below (above)
-    them, up to :data:`SEED_MOVES` times; then on ``grid``."""
+    ``predicted`` (signed: negative in reverse); where both exceed (or both pass), again
+    from a bracket below (above) them in |V|, up to :data:`SEED_MOVES` times; then on
+    ``grid``."""
     if predicted is not None:
         lo, hi = predicted * (1 - SEED_SPREAD), predicted * (1 + SEED_SPREAD)
         for _ in range(SEED_MOVES):
@@ -454,7 +458,7 @@ def tyre_limits(
         dyn["mid"] = (dynamic_tyre, mid, res)
         for key, end in zip(("lo", "hi"), preset.band, strict=True):
             tyre = band_tyre(dynamic_tyre, end.k, end.mu, end.source)
-            pred = abs(mid.speed) * math.sqrt(end.k / k_mid) if mid.status == "found" else None
+            pred = mid.speed * math.sqrt(end.k / k_mid) if mid.status == "found" else None
             res, lim = _seeded(pred, dyn_search(tyre), speeds)
             dyn[key] = (tyre, lim, res)
         base = Case(DYNAMIC, scenario, params, steering, settings, build, tyre=dynamic_tyre)
@@ -482,7 +486,7 @@ def tyre_limits(
                 lims = sorted(res.limits.values(), key=lambda m: _SEED_ORDER[m.status])
                 return res, lims[0]
 
-            pred = abs(mid.speed) if mid.status == "found" else None
+            pred = mid.speed if mid.status == "found" else None
             res, _ = _seeded(pred, eng_search, speeds)
             results["engines"] = res
             for e, lim in res.limits.items():

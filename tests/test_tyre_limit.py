@@ -174,3 +174,12 @@ def test_the_recording_shows_each_models_run_at_its_tyre_limit(quick):
         assert f"/world/{model}_tyre_limit_v{m['limit']:.2f}" in {
             "/".join(p.split("/")[:3]) for p in paths
         }, sorted(paths)[:20]
+
+
+def test_a_reverse_limit_says_so():
+    lim = LimitSpeed(True, None, None, -0.5, 0.02, 2.0, "dynamic")
+    m = ModelLimit("dynamic", lim, (None, None), False, None, (None, None))
+    assert _answer(m).model_line(m) == (
+        "limit speed (dynamic, tyre tractor-bias-mid): below 0.50 m/s in reverse (tolerance "
+        "0.050 m, band not found over k = 1.75-3.53 per rad, exceeded at the slowest speed)"
+    )
