@@ -67,3 +67,29 @@ def _default_run(engine: str, steps: int, speed: float):
         return default_comparison(speed).trajectories[engine]
     case = Case(engine, scenario, params, driver, settings_at(settings, steps), build, "full")
     return _read_only(run_case(case).trajectory)
+
+
+# -- the workers (pytest-xdist) ---------------------------------------------------------------
+#: The modules that share this file's session runs (the default 0.22 m/s comparison, the
+#: 480-step runs, ...): one worker runs them all, so that no shared run is made twice.
+SHARED_RUN_MODULES = frozenset({
+    "test_comparison.py", "test_mujoco_engine.py", "test_pybullet_engine.py",
+    "test_regression.py", "test_rerun_log.py", "test_vehicle_presets.py",
+})  # fmt: skip
+
+
+def pytest_xdist_make_scheduler(config, log):
+    """With ``--dist loadfile`` (pyproject.toml): one test file per worker, as xdist's own
+    scheduling, but :data:`SHARED_RUN_MODULES` count as one file."""
+    if config.getoption("dist") != "loadfile":
+        return None
+    from pathlib import Path
+
+    from xdist.scheduler import LoadFileScheduling
+
+    class SharedRunScheduling(LoadFileScheduling):
+        def _split_scope(self, nodeid: str) -> str:
+            path = super()._split_scope(nodeid)
+            return "shared runs" if Path(path).name in SHARED_RUN_MODULES else path
+
+    return SharedRunScheduling(config, log)
