@@ -539,11 +539,9 @@ def _converged_search(
     if lower_first and lo is not None and hi is not None:
         # The lower end alone first: where its figure exceeds, the upper end is not needed
         # (the search moves down), one run at the converge steps saved.
+        # (the loop below moves down from an exceeding lower end)
         c_lo = (yield [lo])[lo]
         c_hi = None if c_lo.exceeds(tol) else (yield [hi])[hi]
-        if c_hi is None:
-            c_hi, v = c_lo, below(c_lo.speed)
-            c_lo = None if v is None else (yield [v])[v]
     else:
         got = yield [v for v in (lo, hi) if v is not None]
         c_lo = got.get(lo) if lo is not None else None

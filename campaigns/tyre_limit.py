@@ -347,28 +347,25 @@ def _tolerance_effects(
 ) -> dict[str, float | None]:
     """Per dynamic search (key of ``dyn``): how far its limit moves with rtol / TIGHTEN,
     measured on the mid search's bracket ends and scaled to each end's speed."""
-    cases, where = [], {}
-    for key, (tyre, lim, _) in dyn.items():
-        if lim.status != "found" or key != "mid":
-            continue
-        for end in (lim.lo, lim.hi):
-            sc = dataclasses.replace(base.scenario, speed=end)
-            tag = (("kind", "tolerance"), ("search", key))
-            cases.append(dataclasses.replace(base, scenario=sc, tyre=tyre, tag=tag,
-                                             rtol=RTOL / TIGHTEN))  # fmt: skip
-            where[cases[-1].key()] = (key, end)
-    got: dict[tuple[str, float], SweepRow] = {}
+    tyre, mid, _ = dyn["mid"]
+    if mid.status != "found":
+        return dict.fromkeys(dyn)
+    cases = [
+        dataclasses.replace(
+            base, scenario=dataclasses.replace(base.scenario, speed=v), tyre=tyre,
+            tag=(("kind", "tolerance"), ("search", "mid")), rtol=RTOL / TIGHTEN,
+        )
+        for v in (mid.lo, mid.hi)
+    ]  # fmt: skip
+    got: dict[float, SweepRow] = {}
 
     def keep(result):
         row = SweepRow.from_result(result)
         on_row(row)
-        got[where[result.key]] = row
+        got[row.speed] = row
 
     run_cases(cases, executor, keep, measure=measure)
-    mid = dyn["mid"][1]
-    if mid.status != "found":
-        return dict.fromkeys(dyn)
-    lo, hi = got[("mid", mid.lo)], got[("mid", mid.hi)]
+    lo, hi = got[mid.lo], got[mid.hi]
     tight = crossing(lo.speed, lo.worst, hi.speed, hi.worst, hi.status == "ok", tolerance)
     effect = abs(abs(tight) - abs(mid.speed))
     # The band ends share the integrator and the manoeuvre: the mid's effect, in
@@ -425,26 +422,19 @@ def tyre_limits(
         raise InputError("settings.rig.tyre = None is not allowed: the engines need the tyre")
     if not 1 <= jobs <= MAX_JOBS:
         raise InputError(f"jobs = {jobs!r} is not allowed: must be in [1, {MAX_JOBS}]")
-    rows: list[SweepRow] = []
-
-    def seen(row):
-        rows.append(row)
-        if on_row:
-            on_row(row)
-
+    seen = on_row or (lambda row: None)
     k_mid = preset.k
     results: dict[str, SweepResult] = {}
     with contextlib.ExitStack() as stack:
         if executor is None and jobs > 1:
             executor, _ = stack.enter_context(open_executor(jobs))
 
-        def sweep(speeds, tyre, names=(), conv=None, kind="dynamic"):
-            res = run_sweep(
+        def sweep(speeds, tyre, names=(), conv=None):
+            return run_sweep(
                 speeds, scenario, params, steering, settings, build, engines=names, tyre=tyre,
                 tolerance=tolerance, executor=executor, progress=progress, on_row=seen,
                 converge_steps=conv, converge_from="refined", jobs=1, grid_chunk=GRID_CHUNK,
             )  # fmt: skip
-            return res
 
         def dyn_search(tyre):
             def search(speeds):
@@ -463,12 +453,11 @@ def tyre_limits(
             dyn[key] = (tyre, lim, res)
         base = Case(DYNAMIC, scenario, params, steering, settings, build, tyre=dynamic_tyre)
         effects = _tolerance_effects(dyn, base, executor, seen, tolerance)
-        us = {}
-        for key, (_, lim, _) in dyn.items():
-            if effects.get(key) is None:
-                us[key] = None
-            else:
-                us[key] = math.hypot(0.5 * abs(lim.hi - lim.lo), effects[key])
+        us = {
+            key: None if effects[key] is None else math.hypot(0.5 * abs(lim.hi - lim.lo),
+                                                               effects[key])
+            for key, (_, lim, _) in dyn.items()
+        }  # fmt: skip
         results |= {f"dynamic {k}": r for k, (_, _, r) in dyn.items()}
         band = tuple(abs(dyn[k][1].speed) if dyn[k][1].status == "found" else None
                      for k in ("lo", "hi"))  # fmt: skip
@@ -503,9 +492,7 @@ def tyre_limits(
 def _engine_limit(engine: str, lim: LimitSpeed, dyn: ModelLimit) -> ModelLimit:
     """An engine's limit with the dynamic model's band scaled by their limits' ratio."""
     conv = lim.convergence
-    u = conv.uncertainty if conv is not None and conv.converged else None
-    if conv is None:  # the default step only: no U
-        u = None
+    u = conv.uncertainty if conv is not None and conv.converged else None  # none: no U
     if lim.status != "found" or dyn.limit.status != "found":
         return ModelLimit(engine, lim, (None, None), True, u, (None, None))
     ratio = abs(lim.speed) / abs(dyn.limit.speed)

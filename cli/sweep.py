@@ -222,6 +222,7 @@ def engine_namespace(a) -> argparse.Namespace:
 def run(a) -> int:
     from campaigns import sweep as sw
     from compare.provenance import write_json
+    from study.executors import open_executor
 
     tyre_on, engine_on = sections(a)
     if a.plot and not engine_on:
@@ -246,24 +247,26 @@ def run(a) -> int:
             csv_log.append(row)
 
     answer = res = None
-    try:
-        if tyre_on:
-            answer = run_tyre_section(a, s, tyre_in, lambda r: on_row(r, "tyre "))
-        if engine_on:
-            res = sw.run_sweep(
-                s.speeds, s.scenario, s.params, s.steering, s.settings, s.build,
-                engines=s.engines,
-                tolerance=s.tolerance,
-                jobs=a.jobs,
-                on_row=on_row,
-                progress=not a.no_progress,
-                keep_runs=bool(a.rrd),
-                converge_steps=s.converge_steps,
-                settings_spread=not a.no_settings_spread,
-            )  # fmt: skip
-            res.limits = {
-                e: dataclasses.replace(lim, contact=ENGINE_CONTACT) for e, lim in res.limits.items()
-            }
+    try:  # one pool for both sections: its workers start, and import the engines, once
+        with open_executor(a.jobs or os.cpu_count() or 1) as (executor, _):
+            if tyre_on:
+                answer = run_tyre_section(a, s, tyre_in, lambda r: on_row(r, "tyre "), executor)
+            if engine_on:
+                res = sw.run_sweep(
+                    s.speeds, s.scenario, s.params, s.steering, s.settings, s.build,
+                    engines=s.engines,
+                    tolerance=s.tolerance,
+                    executor=executor,
+                    on_row=on_row,
+                    progress=not a.no_progress,
+                    keep_runs=bool(a.rrd),
+                    converge_steps=s.converge_steps,
+                    settings_spread=not a.no_settings_spread,
+                )  # fmt: skip
+                res.limits = {
+                    e: dataclasses.replace(lim, contact=ENGINE_CONTACT)
+                    for e, lim in res.limits.items()
+                }
     except KeyboardInterrupt:
         if out_json:  # the finished rows, marked incomplete; the CSV has them too
             runs = [r.to_dict() for r in done]
@@ -287,22 +290,19 @@ def run(a) -> int:
     return 0
 
 
-def run_tyre_section(a, s, tyre_in, on_row):
-    """The tyre section (:func:`campaigns.tyre_limit.tyre_limits`) from the options."""
+def run_tyre_section(a, s, tyre_in, on_row, executor):
+    """The tyre section (:func:`campaigns.tyre_limit.tyre_limits`) from the options, on
+    ``executor``."""
     from campaigns.tyre_limit import tyre_limits
-    from study.executors import open_executor
 
     preset, settings, law = tyre_in
-    jobs = a.jobs or os.cpu_count() or 1
     steps = None if a.quick else s.converge_steps
-    with open_executor(jobs) as (executor, _):
-        return tyre_limits(
-            s.scenario, s.params, s.steering, settings, s.build, law, preset,
-            engines=s.engines, tolerance=s.tolerance, converge_steps=steps,
-            progress=not a.no_progress, keep_runs=bool(a.rrd),
-            vehicle=a.vehicle or "table3", executor=executor, on_row=on_row,
-            speeds=s.speeds,
-        )  # fmt: skip
+    return tyre_limits(
+        s.scenario, s.params, s.steering, settings, s.build, law, preset,
+        engines=s.engines, tolerance=s.tolerance, converge_steps=steps,
+        progress=not a.no_progress, keep_runs=bool(a.rrd),
+        vehicle=a.vehicle or "table3", executor=executor, on_row=on_row, speeds=s.speeds,
+    )  # fmt: skip
 
 
 def report(a, s, tyre_in, answer, res) -> list[str]:
