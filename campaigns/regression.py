@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from campaigns.converge import DEFAULT_STEPS, run_convergence
-from campaigns.sweep import DEFAULT_SPEEDS, SweepResult, default_sweep
+from campaigns.sweep import DEFAULT_SPEEDS, DEFAULT_TOLERANCE, SweepResult, default_sweep, run_sweep
 from compare.comparison import (
     ENGINES,
     PAIRS,
@@ -140,10 +140,19 @@ def tyre_figures(trajectories: dict, models=(*ENGINES, "dynamic")) -> dict[str, 
     return out
 
 
-def golden_sweep(jobs: int | None = None) -> SweepResult:
-    """The default sweep (default speeds, tolerance and engines)."""
+def golden_sweep(jobs: int | None = None, from_speed: float | None = None) -> SweepResult:
+    """The default sweep (default speeds, tolerance and engines); with ``from_speed``, the
+    same search on the default grid's speeds from ``from_speed`` on. Where every grid speed
+    below ``from_speed`` passes, the default sweep's bracket comes from the speeds above,
+    so both give the same limits bit for bit (each run builds a fresh world)."""
     scenario, params, driver, settings, build = default_setup(DEFAULT_SPEEDS[0])
-    return default_sweep(scenario, params, driver, settings, build, jobs=jobs)
+    if from_speed is None:
+        return default_sweep(scenario, params, driver, settings, build, jobs=jobs)
+    speeds = [v for v in DEFAULT_SPEEDS if v >= from_speed]
+    return run_sweep(
+        speeds, dataclasses.replace(scenario, speed=speeds[0]), params, driver, settings,
+        build, tolerance=DEFAULT_TOLERANCE, jobs=jobs, progress=False,
+    )  # fmt: skip
 
 
 def golden_limit(jobs: int | None = None) -> dict[str, Any]:

@@ -207,9 +207,35 @@ def test_regression_at_speed(speed):
     assert not problems, "\n".join(problems)
 
 
+#: The golden limits are the default sweep's (``campaigns.regression.golden_limit``, which
+#: writes them). The test runs the same search on the default grid's speeds from 3 m/s on:
+#: every grid speed below passes (the golden figures at 0.22-2 m/s, which
+#: test_regression_at_speed recomputes; test_the_default_sweeps_bracket_starts_above_3_m_s
+#: checks that they pass), so the default sweep's bracket comes from the same runs and its
+#: limits are this sweep's bit for bit (compared once, 2026-12-23). That skips the 0.22-2
+#: m/s grid runs: about 87,000 of 113,000 steps per engine (26.2 -> 10.7 s of CPU).
+SWEEP_FROM = 3.0  # m/s
+
+
 @pytest.fixture(scope="module")
 def default_sweep_result():
-    return golden_sweep()
+    return golden_sweep(from_speed=SWEEP_FROM)
+
+
+def test_the_default_sweeps_bracket_starts_above_3_m_s():
+    """The premise of :data:`SWEEP_FROM`: at every golden speed below it both engines run to
+    the end and stay within the sweep's tolerance at A, B and D, as the default sweep's
+    grid rows there would."""
+    from campaigns.sweep import DEFAULT_SPEEDS, DEFAULT_TOLERANCE
+
+    below = [v for v in DEFAULT_SPEEDS if v < SWEEP_FROM]
+    assert below == [0.22, 0.5, 1.0, 2.0] and set(below) <= set(GOLDEN_SPEEDS)
+    for v in below:
+        figs = GOLDEN["speeds"][repr(v)]
+        for engine in ENGINES:
+            assert figs["status"][engine] == "ok", (v, engine)
+            worst = max(figs["pairs"][f"exact/{engine}"][p]["max"] for p in "ABD")
+            assert worst < DEFAULT_TOLERANCE, (v, engine, worst)
 
 
 @pytest.mark.slow
@@ -234,7 +260,7 @@ def test_the_sweeps_rows_are_the_comparisons_figures(default_sweep_result):
     together, within the golden tolerance that test_regression_at_speed checks."""
     grid = {(r.engine, r.speed): r for r in default_sweep_result.grid}
     problems = []
-    for speed in (0.22, 4.0):
+    for speed in (4.0, 6.0, 8.0):  # grid speeds of the sweep from SWEEP_FROM
         comp = comparison_figures(speed)
         for engine in ENGINES:
             row = grid[(engine, speed)]
@@ -282,9 +308,11 @@ def test_golden_uncertainty_is_the_formulas_on_the_golden_deviations():
 
 @pytest.mark.slow
 def test_regression_convergence_runs():
-    """The stored deviations come back: both engines at 0.22 m/s at 480 steps per second
-    (the finer two levels take 25 s more and are not rerun here), and MuJoCo at 4 m/s at
-    all three (PyBullet's 4 m/s levels: tests/test_converge.py, the predictive check).
+    """The stored deviations come back: PyBullet at 0.22 m/s at 480 steps per second (the
+    finer two levels take 25 s more and are not rerun here), and MuJoCo at 4 m/s at all
+    three (PyBullet's 4 m/s levels: tests/test_converge.py, the predictive check). MuJoCo's
+    0.22 m/s levels are not rerun: its 480 level alone is 98,000 steps, and its 240 level
+    there is test_regression_at_speed's.
 
     Each run is the convergence study's case (campaigns.converge.convergence_cases: the
     default settings at time step 1/N), run in this process once per test session
@@ -293,7 +321,7 @@ def test_regression_convergence_runs():
     from compare.runs import measure
     from study.runner import exact_reference
 
-    runs = [("pybullet", 0.22, 480), ("mujoco", 0.22, 480)]
+    runs = [("pybullet", 0.22, 480)]
     runs += [("mujoco", 4.0, n) for n in (480, 960, 1920)]
     stored = GOLDEN["convergence"]
     problems: list[str] = []

@@ -102,15 +102,17 @@ def test_default_steady_turn_settles_to_the_exact_off_tracking(engine) -> None:
 
 
 #: Measured max cross-track deviation from the exact model (worst of A, B, D) for
-#: PyBullet: 0.0188, 0.0391 and 0.0833 m at 0.5, 1 and 2 m/s. Bounds: about 2x these.
-HEADLAND_BOUND = {0.5: 0.04, 1.0: 0.08, 2.0: 0.17}
+#: PyBullet: 0.0391 and 0.0833 m at 1 and 2 m/s. Bounds: about 2x these. (0.5 m/s, 0.0188
+#: m, is no longer run here: its 37,800 steps per engine were a fifth of this module's time,
+#: and the low speeds' completion is the steady turns' above and the 0.22 m/s lane change's.)
+HEADLAND_BOUND = {1.0: 0.08, 2.0: 0.17}
 
 
 @pytest.mark.parametrize("speed", sorted(HEADLAND_BOUND))
 @pytest.mark.parametrize("engine", ENGINES)
 def test_headland_turn_completes_on_every_engine(engine, speed) -> None:
     # Completes: the end (78.85 m) reached with status ok and B within 5 cm of the return
-    # leg (measured 10.6, 11.4 and 13.2 mm for PyBullet).
+    # leg (measured 11.4 and 13.2 mm for PyBullet at 1 and 2 m/s).
     rigid = headland(engine, speed)
     done = completion(rigid, headland_turn(speed=speed))
     assert done["complete"], f"{engine} at {speed} m/s: {done}"
