@@ -46,16 +46,25 @@ Sources:
   2.776), ``sedan/chassis/Sedan_Chassis.json`` ("Rear Connector Location" x = -2.5 m) and
   ``ultra_tow/UT_Chassis.json`` with ``UT_Trailer.json`` (the Ultra-Tow 40x48 trailer: its
   axle at x = 0, "Front Connector Location" x = 1.66 m): l1 = 2.776, h = 1.112, l2 = 1.66 m.
+* ``chrono-gator-trailer``: Project Chrono 10.0.0 (same commit), the John Deere Gator
+  utility vehicle of ``data/vehicle/gator/json/`` towing the same Ultra-Tow trailer. The
+  pairing is the project's choice: Chrono pairs the trailer with the sedan
+  (``demo_VEH_TrailerJSON.py``), and any Chrono vehicle with a "Rear Connector Location"
+  can tow it the same way. ``Gator_Vehicle.json``: axles at +-0.97 m ("Suspension
+  Location"); ``Gator_Chassis.json``: "Rear Connector Location" x = -1 m. So l1 = 1.94,
+  h = 0.03 (the hitch 3 cm behind the rear axle), l2 = 1.66 m. The file's "Wheelbase"
+  field (2.776, also ``Gator_Vehicle.h``'s ``GetWheelbase``) is the sedan's; the axles
+  are placed 1.94 m apart in both the JSON and ``Gator_Vehicle.cpp``, and l1 is that.
 
-Both Chrono presets list every rigid part their files give (chassis, axle tubes,
+The Chrono presets list every rigid part their files give (chassis, axle tubes,
 knuckles or uprights, control arms, spindles, links, wheels and tyres:
 :attr:`VehiclePreset.tractor_parts`), and :meth:`VehiclePreset.mass_properties` sums them
 into the two bodies' masses, centres of mass and yaw inertias. The Kraz's parts also
 give its :class:`physics.rig.VehicleBuild` (:func:`_kraz_build`: the heights, chassis
 inertias and collision boxes are Chrono's too), the same two bodies, so it runs on every
-model, its fifth wheel ahead of B included. The sedan's heights are not taken from its
-source yet: :meth:`VehiclePreset.dynamic_build` hands its sum to the dynamic model alone,
-as a :class:`DynamicBuild`.
+model, its fifth wheel ahead of B included. The sedan's and the Gator's heights are not
+taken from their sources yet: :meth:`VehiclePreset.dynamic_build` hands each sum to the
+dynamic model alone, as a :class:`DynamicBuild`.
 """
 
 from __future__ import annotations
@@ -348,6 +357,28 @@ def _sedan() -> tuple[Part, ...]:
     return tuple(parts)
 
 
+def _gator() -> tuple[Part, ...]:
+    """Chrono's Gator in its chassis frame (axles at x = +-0.97): chassis, rack-pinion
+    steering link, the front single wishbone's spindle, upright and control arm at each
+    side (its tie rod is a massless link: no "Mass" in its "Tierod"), the rear rigid
+    suspension's spindles, with the wheel (11 kg) and the tyre (9.3 kg) at each spindle.
+    Each part's COM is its file's, from the suspension location; the yaw inertia is the
+    third moment, as for the sedan. Files under data/vehicle/gator/json/."""
+    front = "Gator_SingleWishboneFront.json"
+    wheel = (11.0 + 9.3, 0.24 + 0.258)  # Gator_Wheel.json + Gator_TMeasyTire{Front,Rear}.json
+    parts = [
+        Part(800.0, -0.184, 0.0, 457.7, "Gator_Chassis.json"),
+        Part(2.0, 0.92, 0.0, 0.138, "Gator_RackPinion.json at x = 0.92 (Gator_Vehicle.json)"),
+        *_pair(3.0, 0.97, 0.56, 0.001, f"{front}: spindle"),
+        *_pair(1.5, 0.97, 0.5, 0.00283, f"{front}: upright"),
+        *_pair(4.0, 0.97, 0.21, 0.06276, f"{front}: control arm"),
+        *_pair(wheel[0], 0.97, 0.56, wheel[1], "front wheel + tyre at the spindle"),
+        *_pair(3.0, -0.97, 0.62, 0.000478, "Gator_RigidSuspensionRear.json: spindle"),
+        *_pair(wheel[0], -0.97, 0.62, wheel[1], "rear wheel + tyre at the spindle"),
+    ]
+    return tuple(parts)
+
+
 def _ultra_tow() -> tuple[Part, ...]:
     """The Ultra-Tow 40x48 trailer in its chassis frame (the axle at x = 0): chassis, the
     leaf-spring axle's tube and spindles, wheels and tyres. Files under
@@ -576,6 +607,41 @@ VEHICLES: dict[str, VehiclePreset] = {
                 ),
                 "trailer chassis Izz, kg m^2": (10.0, f"{_SEDAN}ultra_tow/UT_Chassis.json"),
                 "car tyre radius, m": (0.3266, f"{_SEDAN}sedan/tire/Sedan_TMeasyTire.json"),
+                "trailer tyre radius, m": (0.16, f"{_SEDAN}ultra_tow/UT_TMeasyTire.json"),
+            },
+        ),
+        VehiclePreset(
+            "chrono-gator-trailer",
+            1.94,  # Gator_Vehicle.json: axles at +-0.97 (its "Wheelbase" 2.776 is the sedan's)
+            0.03,  # Gator_Chassis.json: rear connector at x = -1, rear axle at -0.97
+            1.66,  # UT_Chassis.json: front connector at x = 1.66, the axle at x = 0
+            f"{_SEDAN}gator/json/Gator_Vehicle.json, gator/json/Gator_Chassis.json, "
+            "ultra_tow/UT_Trailer.json, ultra_tow/UT_Chassis.json (the pairing is the "
+            "project's; demo_VEH_TrailerJSON.py pairs the trailer with the sedan)",
+            "Chrono's John Deere Gator utility vehicle towing the Ultra-Tow 40x48 one-axle "
+            "trailer, the hitch 3 cm behind the rear axle",
+            tractor_parts=_gator(),
+            trailer_parts=_ultra_tow(),
+            frames=(-0.97, 1.66),  # B: the rear axle; C: the trailer's front connector
+            # Gator_TMeasyTireFront.json, Gator_TMeasyTireRear.json, UT_TMeasyTire.json
+            wheel_radii={"front": 0.28575, "rear": 0.3175, "trailer": 0.16},
+            missing=(
+                "for the engines: a chassis box, from which VehicleBuild derives the yaw "
+                "inertia, the centres' heights and the hitch height (not taken from the "
+                "source; the dynamic model takes the parts' sum)",
+            ),
+            recorded={
+                "Gator chassis mass, kg": (800.0, f"{_SEDAN}gator/json/Gator_Chassis.json"),
+                "Gator chassis COM ahead of B, m": (
+                    0.786, f"{_SEDAN}gator/json/Gator_Chassis.json: centroid x = -0.184"
+                ),
+                "Gator chassis Izz, kg m^2": (457.7, f"{_SEDAN}gator/json/Gator_Chassis.json"),
+                "Gator front tyre radius, m": (
+                    0.28575, f"{_SEDAN}gator/json/Gator_TMeasyTireFront.json"
+                ),
+                "Gator rear tyre radius, m": (
+                    0.3175, f"{_SEDAN}gator/json/Gator_TMeasyTireRear.json"
+                ),
                 "trailer tyre radius, m": (0.16, f"{_SEDAN}ultra_tow/UT_TMeasyTire.json"),
             },
         ),
