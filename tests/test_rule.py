@@ -51,7 +51,8 @@ def test_the_scaled_manoeuvre_is_the_default_on_table3_and_scales_with_the_lengt
 
 def test_the_drivers_length_is_three_over_the_pole_minus_l2():
     # Table 2 with a triple pole p: K1 / K2 = 3 / |p| - l2 (closed form).
-    for name in ("table3", "chrono-sedan-trailer", "chrono-kraz-semitrailer"):
+    chrono = ("chrono-sedan-trailer", "chrono-kraz-semitrailer", "chrono-gator-trailer")
+    for name in ("table3", *chrono):
         s = search_inputs(name, "tractor-bias-mid", "lane-change")
         pole = ScaledManoeuvre.reference().pole / vehicle_length(s.params)
         assert driver_length(s.steering.gains) == pytest.approx(
@@ -164,6 +165,6 @@ def test_bad_input_is_one_line_and_exit_code_2(tmp_path, capsys, text, message):
 
 def test_the_study_file_in_studies_loads():
     spec = load_rule_spec(Path(__file__).resolve().parents[1] / "studies" / "rule.toml")
-    assert len(spec.vehicles) >= 3 and len(spec.tyres) >= 3
+    assert len(spec.vehicles) >= 4 and len(spec.tyres) >= 3  # issue 25: at least 4 and 3
     assert spec.manoeuvres[:2] == ("lane-change", "steady-turn")
     assert all(vehicle_preset(p.vehicle).build is not None for p in spec.spot)

@@ -54,6 +54,10 @@ def test_the_geometry_is_the_sources_arithmetic():
     sd = vehicle_preset("chrono-sedan-trailer")
     assert (sd.l1, sd.l2) == (2.776, 1.66)
     assert sd.h == pytest.approx(2.5 - 1.388, abs=1e-12)
+    # Chrono Gator + Ultra-Tow: axles at +-0.97, rear connector at -1, trailer 1.66.
+    gt = vehicle_preset("chrono-gator-trailer")
+    assert gt.l1 == pytest.approx(2 * 0.97, abs=1e-12) and gt.l2 == 1.66
+    assert gt.h == pytest.approx(1.0 - 0.97, abs=1e-12)  # 3 cm behind the rear axle
 
 
 def test_a_preset_is_its_config_section_written_out(tmp_path):
@@ -176,6 +180,36 @@ def test_the_sedan_and_trailer_parts_sum_to_the_two_bodies():
     assert m.trailer_com == pytest.approx(1.66, abs=1e-12)
     assert m.tractor_yaw_inertia == pytest.approx(1360.86, abs=0.01)
     assert m.trailer_yaw_inertia == pytest.approx(20.1602, abs=1e-4)
+
+
+def test_the_gator_and_trailer_parts_sum_to_the_two_bodies():
+    gt = vehicle_preset("chrono-gator-trailer")
+    m = gt.mass_properties()
+    # Chrono 10.0.0 gator/json: chassis 800, steering link 2, the front's spindle 3,
+    # upright 1.5 and control arm 4 a side, the rear's spindle 3 a side, four wheels of
+    # 11 + 9.3; the trailer is the sedan's Ultra-Tow.
+    assert m.tractor_mass == pytest.approx(800 + 2 + 2 * (3 + 1.5 + 4) + 2 * 3 + 4 * 20.3)
+    assert m.trailer_mass == pytest.approx(70.0, abs=1e-12)
+    # Measured: COM 0.82137 m ahead of B (the chassis at 0.786, the front's parts ahead);
+    # the trailer's at its axle, 1.66 m behind C; Izz 600.39 and 20.16 kg m^2.
+    assert m.tractor_com == pytest.approx(0.82137, abs=1e-5)
+    assert m.trailer_com == pytest.approx(1.66, abs=1e-12)
+    assert m.tractor_yaw_inertia == pytest.approx(600.394, abs=1e-3)
+    assert m.trailer_yaw_inertia == pytest.approx(20.1602, abs=1e-4)
+    # TMeasy "Unloaded Radius": the Gator's front and rear, the Ultra-Tow's.
+    assert gt.dynamic_build().wheel_radii == {"front": 0.28575, "rear": 0.3175, "trailer": 0.16}
+
+
+def test_the_gator_runs_on_the_dynamic_model_and_not_on_the_engines(tmp_path, capsys):
+    gt = vehicle_preset("chrono-gator-trailer")
+    assert gt.build is None and gt.models == (*KINEMATIC_MODELS, "dynamic")
+    out = tmp_path / "gt.csv"
+    argv = ["simulate", "--model", "dynamic", "--vehicle", gt.name, "--speed", "2"]
+    assert main([*argv, "--distance", "5", "--out", str(out)]) == 0
+    meta = json.loads(out.with_suffix(".json").read_text())
+    assert meta["status"] == "ok" and meta["params"]["h"] == 0.03
+    assert main(["simulate", "--model", "pybullet", "--vehicle", gt.name, "--out", str(out)]) == 2
+    assert "runs on the linear, exact and dynamic models only" in capsys.readouterr().err
 
 
 def test_the_kraz_runs_on_the_dynamic_model_with_its_fifth_wheel_ahead_of_b():
