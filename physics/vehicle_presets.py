@@ -46,8 +46,9 @@ Sources:
   2.776), ``sedan/chassis/Sedan_Chassis.json`` ("Rear Connector Location" x = -2.5 m) and
   ``ultra_tow/UT_Chassis.json`` with ``UT_Trailer.json`` (the Ultra-Tow 40x48 trailer: its
   axle at x = 0, "Front Connector Location" x = 1.66 m): l1 = 2.776, h = 1.112, l2 = 1.66 m.
-* ``chrono-gator-trailer``: Project Chrono 10.0.0 (same commit), the John Deere Gator
-  utility vehicle of ``data/vehicle/gator/json/`` towing the same Ultra-Tow trailer. The
+* ``chrono-gator-trailer``: Project Chrono 10.0.0 (same commit), the Gator of
+  ``data/vehicle/gator/json/`` ("a modified John Deere E-Gator Utility Vehicle, model
+  TE 4x2", ``data/vehicle/gator/README.md``) towing the same Ultra-Tow trailer. The
   pairing is the project's choice: Chrono pairs the trailer with the sedan
   (``demo_VEH_TrailerJSON.py``), and any Chrono vehicle with a "Rear Connector Location"
   can tow it the same way. ``Gator_Vehicle.json``: axles at +-0.97 m ("Suspension
@@ -618,7 +619,7 @@ VEHICLES: dict[str, VehiclePreset] = {
             f"{_SEDAN}gator/json/Gator_Vehicle.json, gator/json/Gator_Chassis.json, "
             "ultra_tow/UT_Trailer.json, ultra_tow/UT_Chassis.json (the pairing is the "
             "project's; demo_VEH_TrailerJSON.py pairs the trailer with the sedan)",
-            "Chrono's John Deere Gator utility vehicle towing the Ultra-Tow 40x48 one-axle "
+            "Chrono's Gator (a John Deere E-Gator TE 4x2) towing the Ultra-Tow 40x48 one-axle "
             "trailer, the hitch 3 cm behind the rear axle",
             tractor_parts=_gator(),
             trailer_parts=_ultra_tow(),
