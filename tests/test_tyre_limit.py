@@ -11,7 +11,7 @@ import re
 import pytest
 
 from campaigns.sweep import LimitSpeed
-from campaigns.tyre_limit import ModelLimit, TyreAnswer
+from campaigns.tyre_limit import ModelLimit, TyreAnswer, _seeded
 from cli.main import main
 from kinematic.params import Scenario
 from physics.tyre_presets import tyre_preset_spec
@@ -68,15 +68,48 @@ def test_without_a_limit_there_is_no_safe_figure_and_the_line_says_whose():
     )
 
 
+def _limit_below(limit: float, calls: list):
+    """A search whose model exceeds from ``limit`` on: the seeded search's stand-in."""
+
+    def search(speeds):
+        calls.append(list(speeds))
+        passed = [v for v in speeds if v < limit]
+        failed = [v for v in speeds if v >= limit]
+        lo = max(passed) if passed else None
+        hi = min(failed) if failed else None
+        return None, LimitSpeed(hi is not None, limit if lo and hi else None, lo, hi, 0.05,
+                                max(speeds), "dynamic")  # fmt: skip
+
+    return search
+
+
+@pytest.mark.parametrize(
+    "limit, seeds",
+    [
+        (1.02, [[0.95, 1.05]]),  # bracketed at once
+        (0.90, [[0.95, 1.05], [0.76, 0.95]]),  # both exceed: the bracket below, twice as wide
+        (1.15, [[0.95, 1.05], [1.05, 1.26]]),  # both pass: the bracket above
+        (0.50, [[0.95, 1.05], [0.76, 0.95], [0.608, 0.76], "grid"]),  # 3 moves, then the grid
+    ],
+)
+def test_a_seeded_search_moves_to_the_next_bracket_then_falls_back_on_the_grid(limit, seeds):
+    calls: list = []
+    grid = (0.2, 0.4, 0.6, 0.8, 1.0)
+    _, lim = _seeded(1.0, _limit_below(limit, calls), grid)
+    assert calls == [list(grid) if c == "grid" else c for c in seeds]
+    assert lim.lo < limit <= lim.hi
+
+
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
-    """``sweep --quick`` on the first 6 m of the lane change with MuJoCo, to 1 cm: the
+    """``sweep --quick`` on the first 4 m of the lane change with MuJoCo, to 1 cm: the
     dynamic model's three searches and its tolerance runs, and MuJoCo at the default step
-    (its seeds, 5 % either side of the dynamic model's limit, both exceed: it moves down
-    once). Measured: dynamic 0.92 m/s (0.90-0.93), band 0.75-1.06 m/s, rtol x1/100 moves it
-    2.1e-12 m/s; MuJoCo 0.86 m/s (0.85-0.87); closing line up to 0.69 m/s."""
+    from seeds 5 % either side of the dynamic model's limit (their moves: the test above).
+    Measured: dynamic 0.95 m/s (0.93-0.97), band 0.78-1.10 m/s, rtol x1/100 moves it
+    4.7e-12 m/s; MuJoCo 0.99 m/s (0.97-1.00); closing line up to 0.76 m/s. (Over 6 m, where
+    MuJoCo's seeds both exceeded, it cost 16.8 s of CPU against 11.2 s.)"""
     d = tmp_path_factory.mktemp("quick")
-    argv = ["sweep", "--quick", "--models", "mujoco", "--distance", "6", "--tolerance",
+    argv = ["sweep", "--quick", "--models", "mujoco", "--distance", "4", "--tolerance",
             "0.01", "--speeds", "0.9", "1.2", "--jobs", "2", "--no-progress", "--rrd",
             str(d / "s.rrd"), "--json", str(d / "s.json"), "--csv", str(d / "s.csv")]  # fmt: skip
     import contextlib
@@ -130,15 +163,15 @@ def test_quick_json_fills_every_field_for_every_model(quick):
         for key in ("k", "mu", "sigma", "load_sensitivity"):
             assert key in m["tyre"]
     dyn, mj = tyre["models"]["dynamic"], tyre["models"]["mujoco"]
-    # The band follows V^2 / C: lo / mid = sqrt(1.75 / 2.64) = 0.8142 (measured 0.8159,
-    # +0.2 %), hi / mid = sqrt(3.53 / 2.64) = 1.1563 (measured 1.1550, -0.1 %).
+    # The band follows V^2 / C: lo / mid = sqrt(1.75 / 2.64) = 0.8142 (measured 0.8149,
+    # +0.1 %), hi / mid = sqrt(3.53 / 2.64) = 1.1563 (measured 1.1557, -0.05 %).
     assert dyn["band"]["lo"] / dyn["limit"] == pytest.approx(math.sqrt(1.75 / 2.64), rel=0.005)
     assert dyn["band"]["hi"] / dyn["limit"] == pytest.approx(math.sqrt(3.53 / 2.64), rel=0.005)
     assert dyn["uncertainty"] >= 0.5 * (dyn["upper"] - dyn["lower"])
-    assert dyn["tolerance_effect"] < 1e-9  # measured 2.1e-12 m/s
+    assert dyn["tolerance_effect"] < 1e-9  # measured 4.7e-12 m/s
     assert mj["uncertainty"] is None  # the default step only: no U
     assert mj["band"]["scaled_from_dynamic"] is True
-    assert abs(mj["limit"] / dyn["limit"] - 1.0) < 0.15  # measured -5.8 % over 6 m
+    assert abs(mj["limit"] / dyn["limit"] - 1.0) < 0.12  # measured +4.0 % over 4 m
     assert tyre["safe_speed"] < min(dyn["band"]["lo"], mj["band"]["lo"])
     assert tyre["closing_line"].startswith("kinematic model within 1 cm")
 
