@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import math
 import operator
+import struct
+from math import sqrt
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -36,8 +38,8 @@ BRAKE_TORQUE = 1e5  # N m: frictionloss of every wheel spin and the hitch's yaw,
 _new_pose = tuple.__new__  # Pose(*values) without the NamedTuple's Python-level __new__
 
 
-#: What tyre_sample reads of each wheel's carrier: (mjData array, its row length, index
-#: in the row): cvel's w_x, w_y, w_z, v_x, v_y and xmat's r_00, r_10 (the body's x axis).
+#: What tyre_sample reads of each carrier: (mjData array, its row length, index in the
+#: row): cvel's w_x, w_y, w_z, v_x, v_y and xmat's r_00, r_10 (the body's x axis).
 _CARRIER_READ = (
     *(("cvel", 6, k) for k in range(5)),
     ("xmat", 9, 0),
@@ -45,10 +47,40 @@ _CARRIER_READ = (
 )
 
 
-def _load_rows(wheels: list[int], addresses: list[int]) -> list[tuple[int, int]]:
+#: One carrier's (force, torque) row of ``xfrc_applied``, packed into mjData's bytes.
+_XFRC_ROW = struct.Struct("6d")
+
+
+def _load_rows(wheels: list[int], addresses: list[int]) -> tuple[list, Any]:
     """``(wheel, efc row)`` of each contact on a wheel that has a constraint row, in the
-    list's order: each contact's wheel (-1: none) and efc address (-1: no row)."""
-    return [(w, a) for w, a in zip(wheels, addresses, strict=True) if w >= 0 and a >= 0]
+    list's order (each contact's wheel, -1: none, and efc address, -1: no row); and, if
+    every wheel has exactly one, an itemgetter of their rows in WHEELS order (else None).
+
+    With one row per wheel a wheel's load is that row's force: the sum over its rows
+    would only add it to 0.0, which can turn a -0.0 into 0.0, and the tyre treats both as
+    no load (:meth:`physics.tyre_contact.TyreForces.forces` tests ``F_z <= 0``).
+    """
+    rows = [(w, a) for w, a in zip(wheels, addresses, strict=True) if w >= 0 and a >= 0]
+    by_wheel = sorted(rows)
+    if [w for w, _ in by_wheel] != list(range(len(WHEELS))):
+        return rows, None
+    return rows, operator.itemgetter(*(a for _, a in by_wheel))
+
+
+def _carrier_groups(carriers: list[int]) -> list[tuple[int, tuple[int, ...]]]:
+    """Each carrier body once, in the order of its first wheel, with its wheels: ``(body,
+    wheels)``. Walking them in order walks the wheels in WHEELS order, which
+    :meth:`MuJoCoEngine.tyre_sample` and :meth:`MuJoCoEngine.tyre_apply` rely on; a
+    carrier whose wheels are not consecutive (not so in :data:`CARRIERS`) is refused."""
+    groups: list[tuple[int, tuple[int, ...]]] = []
+    for n, body in enumerate(carriers):
+        if groups and groups[-1][0] == body:
+            groups[-1] = (body, (*groups[-1][1], n))
+        elif any(b == body for b, _ in groups):
+            raise RuntimeError(f"the wheels of carrier body {body} are not consecutive")
+        else:
+            groups.append((body, (n,)))
+    return groups
 
 
 def _buffer_view(d: mujoco.MjData, first: str, last: str) -> tuple[np.ndarray, Any]:
@@ -146,36 +178,34 @@ class MuJoCoEngine:
         self._every_wheel = False
         self._pick_points = operator.itemgetter(*range(n_w))  # each wheel's last contact
         self._adrs_bytes = b""  # the list's efc addresses, as read
-        self._rows: list[tuple[int, int]] = []  # (wheel, efc row) of each wheel's contact
+        # (wheel, efc row) of each wheel's contact, and the rows' itemgetter (_load_rows).
+        self._rows: tuple[list, Any] = ([], None)
         self._rows_ncon = 0  # the length of the list _load_rows was read on
         # Views of the contact list's fields per number of contacts (_contact_fields).
         self._contact_views: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         self._contact_start: int | None = None
-        # (wheel, efc row) of each wheel-floor contact with a row, in the list's order, of
-        # the current contact list as tyre_sample read it; None once the list may have
-        # changed (_cache_loads then reads the list itself).
-        self._load_rows: list[tuple[int, int]] | None = None
-        # The carriers, each body once (sorted ids), and the wheels on each (WHEELS order).
-        carriers = self._carrier_ids = sorted(set(lay.carriers))
-        self._carrier_slot = [carriers.index(b) for b in lay.carriers]
-        self._carrier_wheels = [
-            [n for n, c in enumerate(lay.carriers) if c == b] for b in carriers
-        ]  # fmt: skip
+        # _load_rows of each wheel-floor contact of the current contact list as tyre_sample
+        # read it; None once the list may have changed (_cache_loads then reads the list).
+        self._load_rows: tuple[list, Any] | None = None
+        # The carriers, each body once, in WHEELS order, and the wheels on each.
+        groups = _carrier_groups(lay.carriers)
+        carriers = [b for b, _ in groups]
+        self._carrier_wheels = [wheels for _, wheels in groups]
         # One flat view over mjData's arrays from xfrc_applied to cvel (_buffer_view), and
-        # the indices in it of what tyre_sample reads (one take, WHEELS order): the vehicle
-        # tree's subtree centre of mass; per wheel its carrier's cvel (w_x, w_y, w_z, v_x,
-        # v_y) and x axis (xmat r_00, r_10); per carrier its centre of mass (xipos).
+        # the indices in it of what tyre_sample reads (one take): the vehicle tree's
+        # subtree centre of mass; per carrier its cvel (w_x, w_y, w_z, v_x, v_y) and x axis
+        # (xmat r_00, r_10); then per carrier its centre of mass (xipos).
         self._buffer, at = _buffer_view(d, "xfrc_applied", "cvel")
         self._sample_at = np.array(
             [at("subtree_com", 3 * lay.root_body + k) for k in range(3)]
-            + [at(a, n * b + k) for b in lay.carriers for a, n, k in _CARRIER_READ]
+            + [at(a, n * b + k) for b in carriers for a, n, k in _CARRIER_READ]
             + [at("xipos", 3 * b + k) for b in carriers for k in range(3)]
         )
+        self._n_carrier_read = 3 + len(_CARRIER_READ) * len(carriers)  # then the xipos
         self._com: list[float] = []  # the carriers' centres of mass of the last sample
-        # xfrc_applied of every carrier, (force, torque) rows, written with one assignment.
-        self._xfrc_at = np.array(
-            [at("xfrc_applied", 6 * b + k) for b in carriers for k in range(6)]
-        )
+        # xfrc_applied as bytes, and each carrier's (force, torque) row's byte offset in it.
+        self._xfrc = memoryview(d.xfrc_applied).cast("B")
+        self._xfrc_offsets = [_XFRC_ROW.size * b for b in carriers]
 
     def settings_in_use(self) -> dict[str, Any]:
         """The settings the compiled model holds (:func:`physics.mujoco_world.settings_in_use`)."""
@@ -340,15 +370,22 @@ class MuJoCoEngine:
         with ``mj_forward`` after :meth:`tyre_sample` must sample again before stepping.)
         """
         d = self.data
-        loads = [0.0] * len(WHEELS)
-        rows = self._load_rows
+        load_rows = self._load_rows
         ncon = d.ncon
-        if rows is not None and self._rows_ncon != ncon:  # not the list sampled: read it
-            rows = None
-        if rows is None and ncon:
-            geom, efc_address, _ = self._contact_fields(ncon)
-            self._map_contacts(geom)
-            rows = _load_rows(self._contact_wheel, efc_address.tolist())
+        if load_rows is not None and self._rows_ncon != ncon:  # not the list sampled
+            load_rows = None
+        if load_rows is None:  # read the list
+            if ncon:
+                geom, efc_address, _ = self._contact_fields(ncon)
+                self._map_contacts(geom)
+                load_rows = _load_rows(self._contact_wheel, efc_address.tolist())
+            else:
+                load_rows = ([], None)
+        rows, pick = load_rows
+        if pick is not None:  # one row per wheel
+            self._loads = pick(d.efc_force.tolist())
+            return
+        loads = [0.0] * len(WHEELS)
         if rows:
             efc = d.efc_force.tolist()
             for w, a in rows:
@@ -423,22 +460,25 @@ class MuJoCoEngine:
             else:
                 points = self._points_below(pos.tolist())
         else:
-            self._load_rows, self._rows_ncon = [], 0
+            self._load_rows, self._rows_ncon = ([], None), 0
             points = self._points_below([])
         self._points = points
         values = self._buffer.take(self._sample_at).tolist()
-        n_v = 3 + len(_CARRIER_READ) * len(WHEELS)  # the centre of mass, then per wheel
+        n_v = self._n_carrier_read  # the centre of mass, then per carrier
         cx, cy, cz = values[:3]
         self._com = values[n_v:]
-        per_wheel = iter(values[3:n_v])
-        sqrt = math.sqrt
-        out = []
-        for (px, py, pz), wx, wy, wz, vx, vy, hx, hy, load in zip(
-            points, *[per_wheel] * len(_CARRIER_READ), self._loads, strict=True
+        loads = self._loads
+        out: list[float] = []
+        per_carrier = zip(*[iter(values[3:n_v])] * len(_CARRIER_READ), strict=True)
+        for wheels, (wx, wy, wz, vx, vy, hx, hy) in zip(
+            self._carrier_wheels, per_carrier, strict=True
         ):
-            rx, ry, rz = px - cx, py - cy, pz - cz
             norm = sqrt(hx * hx + hy * hy)
-            out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, hx / norm, hy / norm, load)
+            c, s = hx / norm, hy / norm  # the heading, once per carrier
+            for n in wheels:  # consecutive: the wheels in WHEELS order (_carrier_groups)
+                px, py, pz = points[n]
+                rx, ry, rz = px - cx, py - cy, pz - cz
+                out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, c, s, loads[n])
         return out
 
     def _points_below(self, pos: list[list[float]]) -> list[list[float]]:
@@ -461,16 +501,19 @@ class MuJoCoEngine:
         """Apply per wheel ``(F_x, F_y)`` (N, fixed frame) at its contact point to its
         carrier, for the next step: ``xfrc_applied`` (force, and its moment ``(p - x_i) x F``
         about the body's centre of mass ``xipos``), every carrier's row rewritten each
-        step (``mj_step`` does not clear it), all rows in one assignment. The centres of
+        step (``mj_step`` does not clear it), packed into mjData's bytes. The centres of
         mass are those of the last :meth:`tyre_sample`, as are the points."""
         self._applied = forces
         com = iter(self._com)
-        points = self._points
-        rows = []  # (force, torque) per carrier, the sums over its wheels in WHEELS order
-        for cx, cy, cz, wheels in zip(com, com, com, self._carrier_wheels, strict=True):
-            fx_b = fy_b = tx = ty = tz = 0.0
-            for n in wheels:
-                fx, fy = forces[2 * n], forces[2 * n + 1]
+        points, xfrc, pack = self._points, self._xfrc, _XFRC_ROW.pack_into
+        pairs = zip(*[iter(forces)] * 2, strict=True)  # (F_x, F_y) per wheel
+        for cx, cy, cz, wheels, offset in zip(
+            com, com, com, self._carrier_wheels, self._xfrc_offsets, strict=True
+        ):
+            fx_b = fy_b = tx = ty = tz = 0.0  # the sums over its wheels, in WHEELS order
+            # zip takes a wheel first, so it stops there, leaving the next pair to the
+            # next carrier (the wheels are consecutive, _carrier_groups): not strict
+            for n, (fx, fy) in zip(wheels, pairs, strict=False):
                 px, py, pz = points[n]
                 rx, ry, rz = px - cx, py - cy, pz - cz
                 fx_b += fx
@@ -478,8 +521,7 @@ class MuJoCoEngine:
                 tx -= rz * fy  # (r x F) with F = (fx, fy, 0)
                 ty += rz * fx
                 tz += rx * fy - ry * fx
-            rows += (fx_b, fy_b, 0.0, tx, ty, tz)
-        self._buffer[self._xfrc_at] = rows
+            pack(xfrc, offset, fx_b, fy_b, 0.0, tx, ty, tz)
 
     # -- diagnostics ------------------------------------------------------------------------
     def _contacts(self) -> tuple[list, list, list]:

@@ -52,6 +52,7 @@ import cmath
 import functools
 import math
 from dataclasses import asdict, dataclass
+from math import copysign, hypot, sin, sqrt
 from typing import Any
 
 from kinematic.errors import InputError
@@ -225,6 +226,7 @@ class TyreForces:
         self.saturated = [1.0] * len(self.wheels)  # last friction-circle factor per wheel
         # Per wheel: its index, whether it is driven and its law's constants (_law_constants).
         self._laws = [(n, n in DRIVEN, *_law_constants(tp)) for n, tp in enumerate(self.wheels)]
+        self._driven_at = (5 * DRIVEN[0], 5 * DRIVEN[1])  # in the sample: each v_x
 
     def forces(self, sample: list[float], speed: float) -> list[float]:
         """The horizontal force on each wheel's carrier at its contact point, fixed frame.
@@ -249,12 +251,9 @@ class TyreForces:
             Per wheel ``(F_x, F_y)`` in the fixed frame, N. The deflections advance one
             step.
         """
-        dt = self.dt
-        sqrt, sin, copysign, hypot, two_pi = math.sqrt, math.sin, math.copysign, math.hypot, TWO_PI
-        out, u_new, saturated = [], [], [1.0] * len(self._laws)
-        u_next = u_new.append
+        dt, u, saturated = self.dt, self.u, self.saturated
         # The speed controller: the rear axle's mean carrier speed along the heading.
-        i, j = 5 * DRIVEN[0], 5 * DRIVEN[1]
+        i, j = self._driven_at
         v_b = 0.5 * (
             sample[i] * sample[i + 2] + sample[i + 1] * sample[i + 3]
             + sample[j] * sample[j + 2] + sample[j + 1] * sample[j + 3]
@@ -262,8 +261,9 @@ class TyreForces:
         error = speed - v_b
         drive = 0.5 * self.gain * (error + self.integral / self.integral_time)
         bound = 1.0
+        out: list[float] = []
         per_wheel = zip(*[iter(sample)] * 5, strict=True)  # (v_x, v_y, c, s, F_z) per wheel
-        for law, (vx, vy, c, s, f_z), un in zip(self._laws, per_wheel, self.u, strict=True):
+        for law, (vx, vy, c, s, f_z), un in zip(self._laws, per_wheel, u, strict=True):
             n, driven, sigma, k, nominal, slope, zeta2, root, v_low, weight_1, mu, mu3 = law
             v_long = vx * c + vy * s
             v_lat = vy * c - vx * s
@@ -279,30 +279,31 @@ class TyreForces:
                     root = sqrt(GRAVITY * k * sigma)
                 # damping_weight: x = min(|v_x| / v_low, 1), w(1) once (a NaN goes on)
                 x = a_long / v_low
-                w = weight_1 if x >= 1.0 else 1.0 - (x - sin(two_pi * x) / two_pi)
+                w = weight_1 if x >= 1.0 else 1.0 - (x - sin(TWO_PI * x) / TWO_PI)
                 z = un / sigma + zeta2 * w / root * rate
                 x = k * abs(z) / mu3  # brush_force: from x = 1 on, mu F_z (times 1.0)
                 if x >= 1.0:
                     f_y = -copysign(mu * f_z, z)
                 else:
                     f_y = -copysign(mu * f_z * (1.0 - (1.0 - x) ** 3), z)
-            u_next(un + dt * rate / (1.0 + dt * a_long / sigma))
+            u[n] = un + dt * rate / (1.0 + dt * a_long / sigma)  # in place: read above
             # friction_circle(f_x, f_y, f_z, mu): on a free wheel (f_x = 0) it never binds,
             # as the brush law's |F_y| is at most mu F_z, computed as this limit is
             if driven:
                 f_x = drive
                 limit = mu * f_z if f_z > 0.0 else 0.0
                 size = hypot(f_x, f_y)
-                if size > limit or size != size:  # it binds (or NaN: as friction_circle)
+                if not size <= limit:  # it binds (or NaN: as friction_circle)
                     scale = limit / size
                     f_x, f_y = f_x * scale, f_y * scale
-                    saturated[n] = scale
                     if scale < bound:
                         bound = scale
-            else:
-                f_x = 0.0
-            out += (f_x * c - f_y * s, f_x * s + f_y * c)
-        self.u, self.saturated = u_new, saturated
+                else:
+                    scale = 1.0
+                saturated[n] = scale
+                out += (f_x * c - f_y * s, f_x * s + f_y * c)
+            else:  # f_x = 0.0; a free wheel's factor stays 1.0
+                out += (0.0 * c - f_y * s, 0.0 * s + f_y * c)
         if bound >= 1.0:  # anti-windup: no integral while a driven wheel slides
             self.integral += error * dt
         return out
