@@ -239,6 +239,9 @@ def bench_contacts(repeats: int) -> dict:
         "tyre": PhysicsSettings(rig=RigSettings(tyre=TyreContact.from_preset("tractor-mid"))),
     }
     out: dict = {"scenario": "lane change, 45 m at 1 m/s, 1/240 s", "target": CONTACT_TARGET}
+    # The machine's 1, 5 and 15 minute load averages at the start and the end: the ratio
+    # follows the load of the other processes on the same cores (docs/performance.md).
+    load_start = os.getloadavg()
     for engine in ("pybullet", "mujoco"):
         times: dict[str, list[float]] = {c: [] for c in settings}
         steps = {}
@@ -257,8 +260,14 @@ def bench_contacts(repeats: int) -> dict:
             for c in settings
         }
         row["tyre_over_engine"] = row["tyre"]["steps_per_s"] / row["engine"]["steps_per_s"]
+        # each repeat's own ratio (its two runs ran one after the other), for the spread
+        row["tyre_over_engine_per_repeat"] = [
+            (steps["tyre"] / t) / (steps["engine"] / e)
+            for e, t in zip(times["engine"], times["tyre"], strict=True)
+        ]
         row["ok"] = row["tyre_over_engine"] >= CONTACT_TARGET
         out[engine] = row
+    out["load_average"] = {"start": list(load_start), "end": list(os.getloadavg())}
     out["ok"] = out["pybullet"]["ok"] and out["mujoco"]["ok"]
     return out
 
@@ -273,6 +282,20 @@ def contact_rows(c: dict) -> list[tuple[str, str, str]]:
                 f"{e['engine']['steps_per_s']:.0f} / {e['tyre']['steps_per_s']:.0f} "
                 f"({e['tyre_over_engine']:.2f}x)",
                 f">= {CONTACT_TARGET}x",
+            )
+        )
+        if "tyre_over_engine_per_repeat" in e:
+            per = " ".join(f"{x:.2f}" for x in e["tyre_over_engine_per_repeat"])
+            rows.append((f"  {engine} tyre / engine per repeat", per, ""))
+    if "load_average" in c:
+        la = c["load_average"]
+        rows.append(
+            (
+                "load average (1, 5, 15 min): start / end",
+                " ".join(f"{x:.2f}" for x in la["start"])
+                + " / "
+                + " ".join(f"{x:.2f}" for x in la["end"]),
+                "",
             )
         )
     return rows

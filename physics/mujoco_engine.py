@@ -16,6 +16,7 @@ frictionless (``condim`` 1) and the adapter samples and applies for
 
 from __future__ import annotations
 
+import functools
 import math
 import operator
 import struct
@@ -38,13 +39,10 @@ BRAKE_TORQUE = 1e5  # N m: frictionloss of every wheel spin and the hitch's yaw,
 _new_pose = tuple.__new__  # Pose(*values) without the NamedTuple's Python-level __new__
 
 
-#: What tyre_sample reads of each carrier: (mjData array, its row length, index in the
-#: row): cvel's w_x, w_y, w_z, v_x, v_y and xmat's r_00, r_10 (the body's x axis).
-_CARRIER_READ = (
-    *(("cvel", 6, k) for k in range(5)),
-    ("xmat", 9, 0),
-    ("xmat", 9, 3),
-)
+#: What tyre_sample reads of mjData per carrier body, by array: (its row length, the
+#: indices in the row): the x axis (xmat r_00, r_10), the centre of mass (xipos, for
+#: tyre_apply's moments) and the velocity (cvel's w_x, w_y, w_z, v_x, v_y).
+_CARRIER_READ = {"xmat": (9, (0, 3)), "xipos": (3, (0, 1, 2)), "cvel": (6, (0, 1, 2, 3, 4))}
 
 
 #: One carrier's (force, torque) row of ``xfrc_applied``, packed into mjData's bytes.
@@ -67,20 +65,28 @@ def _load_rows(wheels: list[int], addresses: list[int]) -> tuple[list, Any]:
     return rows, operator.itemgetter(*(a for _, a in by_wheel))
 
 
-def _carrier_groups(carriers: list[int]) -> list[tuple[int, tuple[int, ...]]]:
-    """Each carrier body once, in the order of its first wheel, with its wheels: ``(body,
-    wheels)``. Walking them in order walks the wheels in WHEELS order, which
-    :meth:`MuJoCoEngine.tyre_sample` and :meth:`MuJoCoEngine.tyre_apply` rely on; a
-    carrier whose wheels are not consecutive (not so in :data:`CARRIERS`) is refused."""
-    groups: list[tuple[int, tuple[int, ...]]] = []
-    for n, body in enumerate(carriers):
-        if groups and groups[-1][0] == body:
-            groups[-1] = (body, (*groups[-1][1], n))
-        elif any(b == body for b, _ in groups):
-            raise RuntimeError(f"the wheels of carrier body {body} are not consecutive")
-        else:
-            groups.append((body, (n,)))
-    return groups
+def _reader(view: np.ndarray, groups: dict[str, list[int]]) -> tuple[Any, dict[str, slice]]:
+    """``unpack_from`` of one :class:`struct.Struct` that reads the float64s of ``view``
+    at the indices of every group (pad bytes between them), and each group's slice of
+    the tuple it returns.
+
+    The tuple is in memory order; each group's indices must be ascending and no group's
+    may fall between another's (each group here is one mjData array), so that each group
+    is one slice, in its own order. One call of C reads them all, as plain floats.
+    """
+    at = sorted((i, name) for name, indices in groups.items() for i in indices)
+    fields, end = ["="], 0
+    for i, _ in at:
+        fields.append(f"{8 * (i - end)}xd" if i > end else "d")
+        end = i + 1
+    names = [name for _, name in at]
+    slices = {}
+    for name, indices in groups.items():
+        first, n = names.index(name), len(indices)
+        if indices != sorted(indices) or names[first : first + n] != [name] * n:
+            raise RuntimeError(f"internal error: the read of {name} is not one ordered span")
+        slices[name] = slice(first, first + n)
+    return functools.partial(struct.Struct("".join(fields)).unpack_from, view), slices
 
 
 def _buffer_view(d: mujoco.MjData, first: str, last: str) -> tuple[np.ndarray, Any]:
@@ -187,22 +193,25 @@ class MuJoCoEngine:
         # _load_rows of each wheel-floor contact of the current contact list as tyre_sample
         # read it; None once the list may have changed (_cache_loads then reads the list).
         self._load_rows: tuple[list, Any] | None = None
-        # The carriers, each body once, in WHEELS order, and the wheels on each.
-        groups = _carrier_groups(lay.carriers)
-        carriers = [b for b, _ in groups]
-        self._carrier_wheels = [wheels for _, wheels in groups]
+        # The carriers, each body once (ascending ids), and on each its wheels in WHEELS
+        # order, each with its slices in the sample and the forces: (n, 5 n, 5 n + 5, 2 n,
+        # 2 n + 1).
+        carriers = sorted(set(lay.carriers))
+        self._carrier_wheels = [
+            tuple((n, 5 * n, 5 * n + 5, 2 * n, 2 * n + 1)
+                  for n, c in enumerate(lay.carriers) if c == b)
+            for b in carriers
+        ]  # fmt: skip
         # One flat view over mjData's arrays from xfrc_applied to cvel (_buffer_view), and
-        # the indices in it of what tyre_sample reads (one take): the vehicle tree's
-        # subtree centre of mass; per carrier its cvel (w_x, w_y, w_z, v_x, v_y) and x axis
-        # (xmat r_00, r_10); then per carrier its centre of mass (xipos).
+        # one struct read (_reader) of what tyre_sample needs of it: the vehicle tree's
+        # subtree centre of mass, and per carrier _CARRIER_READ.
         self._buffer, at = _buffer_view(d, "xfrc_applied", "cvel")
-        self._sample_at = np.array(
-            [at("subtree_com", 3 * lay.root_body + k) for k in range(3)]
-            + [at(a, n * b + k) for b in carriers for a, n, k in _CARRIER_READ]
-            + [at("xipos", 3 * b + k) for b in carriers for k in range(3)]
-        )
-        self._n_carrier_read = 3 + len(_CARRIER_READ) * len(carriers)  # then the xipos
-        self._com: list[float] = []  # the carriers' centres of mass of the last sample
+        reads = {"subtree_com": [at("subtree_com", 3 * lay.root_body + k) for k in range(3)]}
+        for name, (n, ks) in _CARRIER_READ.items():
+            reads[name] = [at(name, n * b + k) for b in carriers for k in ks]
+        self._read, slices = _reader(self._buffer, reads)
+        self._read_slices = tuple(slices[name] for name in ("subtree_com", *_CARRIER_READ))
+        self._com: tuple[float, ...] = ()  # the carriers' centres of mass of the last sample
         # xfrc_applied as bytes, and each carrier's (force, torque) row's byte offset in it.
         self._xfrc = memoryview(d.xfrc_applied).cast("B")
         self._xfrc_offsets = [_XFRC_ROW.size * b for b in carriers]
@@ -463,22 +472,22 @@ class MuJoCoEngine:
             self._load_rows, self._rows_ncon = ([], None), 0
             points = self._points_below([])
         self._points = points
-        values = self._buffer.take(self._sample_at).tolist()
-        n_v = self._n_carrier_read  # the centre of mass, then per carrier
-        cx, cy, cz = values[:3]
-        self._com = values[n_v:]
+        values = self._read()
+        at_com, at_axis, at_xipos, at_cvel = self._read_slices
+        cx, cy, cz = values[at_com]
+        self._com = values[at_xipos]
+        axes, cvel = iter(values[at_axis]), iter(values[at_cvel])
         loads = self._loads
-        out: list[float] = []
-        per_carrier = zip(*[iter(values[3:n_v])] * len(_CARRIER_READ), strict=True)
-        for wheels, (wx, wy, wz, vx, vy, hx, hy) in zip(
-            self._carrier_wheels, per_carrier, strict=True
+        out = [0.0] * (5 * len(WHEELS))
+        for wheels, hx, hy, wx, wy, wz, vx, vy in zip(
+            self._carrier_wheels, axes, axes, cvel, cvel, cvel, cvel, cvel, strict=True
         ):
             norm = sqrt(hx * hx + hy * hy)
             c, s = hx / norm, hy / norm  # the heading, once per carrier
-            for n in wheels:  # consecutive: the wheels in WHEELS order (_carrier_groups)
+            for n, i, j, _, _ in wheels:
                 px, py, pz = points[n]
                 rx, ry, rz = px - cx, py - cy, pz - cz
-                out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, c, s, loads[n])
+                out[i:j] = (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, c, s, loads[n])
         return out
 
     def _points_below(self, pos: list[list[float]]) -> list[list[float]]:
@@ -506,14 +515,12 @@ class MuJoCoEngine:
         self._applied = forces
         com = iter(self._com)
         points, xfrc, pack = self._points, self._xfrc, _XFRC_ROW.pack_into
-        pairs = zip(*[iter(forces)] * 2, strict=True)  # (F_x, F_y) per wheel
         for cx, cy, cz, wheels, offset in zip(
             com, com, com, self._carrier_wheels, self._xfrc_offsets, strict=True
         ):
             fx_b = fy_b = tx = ty = tz = 0.0  # the sums over its wheels, in WHEELS order
-            # zip takes a wheel first, so it stops there, leaving the next pair to the
-            # next carrier (the wheels are consecutive, _carrier_groups): not strict
-            for n, (fx, fy) in zip(wheels, pairs, strict=False):
+            for n, _, _, i, j in wheels:
+                fx, fy = forces[i], forces[j]
                 px, py, pz = points[n]
                 rx, ry, rz = px - cx, py - cy, pz - cz
                 fx_b += fx
