@@ -65,6 +65,20 @@ def _load_rows(wheels: list[int], addresses: list[int]) -> tuple[list, Any]:
     return rows, operator.itemgetter(*(a for _, a in by_wheel))
 
 
+def _gather(fields: list[tuple[int, str]]) -> struct.Struct:
+    """The :class:`struct.Struct` that reads the fields ``(byte offset, struct code)``,
+    ascending and not overlapping, of one buffer, skipping the bytes between them."""
+    out, end = ["="], 0
+    for offset, code in fields:
+        if offset < end:
+            raise RuntimeError("internal error: the fields to read overlap or are unordered")
+        if offset > end:
+            out.append(f"{offset - end}x")
+        out.append(code)
+        end = offset + struct.calcsize("=" + code)
+    return struct.Struct("".join(out))
+
+
 def _reader(view: np.ndarray, groups: dict[str, list[int]]) -> tuple[Any, dict[str, slice]]:
     """``unpack_from`` of one :class:`struct.Struct` that reads the float64s of ``view``
     at the indices of every group (pad bytes between them), and each group's slice of
@@ -75,10 +89,6 @@ def _reader(view: np.ndarray, groups: dict[str, list[int]]) -> tuple[Any, dict[s
     is one slice, in its own order. One call of C reads them all, as plain floats.
     """
     at = sorted((i, name) for name, indices in groups.items() for i in indices)
-    fields, end = ["="], 0
-    for i, _ in at:
-        fields.append(f"{8 * (i - end)}xd" if i > end else "d")
-        end = i + 1
     names = [name for _, name in at]
     slices = {}
     for name, indices in groups.items():
@@ -86,7 +96,8 @@ def _reader(view: np.ndarray, groups: dict[str, list[int]]) -> tuple[Any, dict[s
         if indices != sorted(indices) or names[first : first + n] != [name] * n:
             raise RuntimeError(f"internal error: the read of {name} is not one ordered span")
         slices[name] = slice(first, first + n)
-    return functools.partial(struct.Struct("".join(fields)).unpack_from, view), slices
+    read = _gather([(8 * i, "d") for i, _ in at]).unpack_from
+    return functools.partial(read, view), slices
 
 
 def _buffer_view(d: mujoco.MjData, first: str, last: str) -> tuple[np.ndarray, Any]:
@@ -183,12 +194,12 @@ class MuJoCoEngine:
         self._last_contact = [-1] * n_w
         self._every_wheel = False
         self._pick_points = operator.itemgetter(*range(n_w))  # each wheel's last contact
-        self._adrs_bytes = b""  # the list's efc addresses, as read
+        self._ids: tuple[int, ...] | None = None  # the list's geom pairs and rows, as read
         # (wheel, efc row) of each wheel's contact, and the rows' itemgetter (_load_rows).
         self._rows: tuple[list, Any] = ([], None)
         self._rows_ncon = 0  # the length of the list _load_rows was read on
         # Views of the contact list's fields per number of contacts (_contact_fields).
-        self._contact_views: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._contact_views: dict[int, tuple] = {}
         self._contact_start: int | None = None
         # _load_rows of each wheel-floor contact of the current contact list as tyre_sample
         # read it; None once the list may have changed (_cache_loads then reads the list).
@@ -385,7 +396,7 @@ class MuJoCoEngine:
             load_rows = None
         if load_rows is None:  # read the list
             if ncon:
-                geom, efc_address, _ = self._contact_fields(ncon)
+                geom, efc_address, *_ = self._contact_fields(ncon)
                 self._map_contacts(geom)
                 load_rows = _load_rows(self._contact_wheel, efc_address.tolist())
             else:
@@ -401,9 +412,10 @@ class MuJoCoEngine:
                 loads[w] += efc[a]
         self._loads = loads
 
-    def _contact_fields(self, ncon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _contact_fields(self, ncon: int) -> tuple:
         """Views of the contact list's ``geom``, ``efc_address`` and ``pos`` when it has
-        ``ncon`` contacts, made once per ``ncon``.
+        ``ncon`` contacts, and a read of every contact's geom pair and efc address, ``(g1,
+        g2, a, ...)``, as plain ints (one :class:`struct.Struct`); made once per ``ncon``.
 
         MuJoCo puts the list at the start of mjData's arena at every collision
         (``mj_clearEfc``: ``d->contact = (mjContact*) d->arena``, src/engine/engine_io.h), so
@@ -413,12 +425,32 @@ class MuJoCoEngine:
         fields = self._contact_views.get(ncon)
         if fields is None:
             con = self.data.contact
-            fields = con.geom, con.efc_address, con.pos
-            start = fields[2].ctypes.data
+            start = con.pos.ctypes.data
             if self._contact_start is None:
                 self._contact_start = start
             elif start != self._contact_start:
                 raise RuntimeError("mjData.contact moved: the kept views would be stale")
+            # Byte offsets from the first contact's point: the list is an array of
+            # mjContact (stride bytes each), read up to the last contact's efc address.
+            stride = con.pos.strides[0]
+            at_geom = con.geom.ctypes.data - start
+            at_adr = con.efc_address.ctypes.data - start
+            if con.geom.dtype != np.int32 or con.efc_address.dtype != np.int32:
+                raise RuntimeError("mjContact's geom and efc_address are not int32")
+            end = (ncon - 1) * stride + at_adr + 4
+            span = np.lib.stride_tricks.as_strided(
+                con.pos, shape=(-(-end // 8),), strides=(8,), writeable=False
+            )
+            ids = _gather(
+                [(i * stride + at, code) for i in range(ncon)
+                 for at, code in ((at_geom, "ii"), (at_adr, "i"))]
+            )  # fmt: skip
+            fields = (
+                con.geom,
+                con.efc_address,
+                con.pos,
+                functools.partial(ids.unpack_from, span),
+            )
             self._contact_views[ncon] = fields
         return fields
 
@@ -428,7 +460,7 @@ class MuJoCoEngine:
         an itemgetter of them if every wheel has one), kept with the pairs (as bytes)."""
         floor, wheel_of = self._floor, self._wheel_of
         self._geoms = geom.tobytes()
-        self._adrs_bytes = b""  # the rows (wheel, efc row) are read again on this map
+        self._ids = None  # the rows (wheel, efc row) are read again on this map
         self._contact_wheel = [
             wheel_of[g2] if g1 == floor else wheel_of[g1] if g2 == floor else -1
             for g1, g2 in geom.tolist()
@@ -450,21 +482,25 @@ class MuJoCoEngine:
         The carrier's velocity at a point p is ``v + w x (p - c)`` from its ``cvel`` (angular,
         then linear at the subtree centre of mass c of the vehicle's tree, fixed-frame
         axes). A wheel without contact takes the point below its centre. Plain floats:
-        each array is read once, what is needed of it with one ``take``; the contact list's
-        wheels are mapped again only when its geom pairs change (they rarely do), and its
-        efc addresses read again only when they change.
+        the contact list's geom pairs and rows checked with one struct read
+        (:meth:`_contact_fields`), the points read with ``tolist``, the carriers with one
+        struct read of the main buffer (:func:`_reader`). The list's wheels are mapped
+        again only when its geom pairs change (they rarely do), and its rows read again
+        only when its geom pairs or efc addresses change.
         """
         d = self.data
         ncon = d.ncon
         if ncon:
-            geom, adrs, pos = self._contact_fields(ncon)
-            if geom.tobytes() != self._geoms:
-                self._map_contacts(geom)
-            if adrs.tobytes() != self._adrs_bytes:
-                self._adrs_bytes = adrs.tobytes()
+            geom, adrs, pos, read_ids = self._contact_fields(ncon)
+            ids = read_ids()
+            if ids != self._ids:  # the geom pairs or the efc addresses changed
+                if geom.tobytes() != self._geoms:
+                    self._map_contacts(geom)
+                self._ids = ids
                 self._rows = _load_rows(self._contact_wheel, adrs.tolist())
             self._load_rows, self._rows_ncon = self._rows, ncon
-            if self._every_wheel:  # the points, WHEELS order
+            if self._every_wheel:  # the points, WHEELS order (tolist: cheaper than a
+                # struct read here, which would have to group the floats in threes)
                 points = self._pick_points(pos.tolist())
             else:
                 points = self._points_below(pos.tolist())
