@@ -106,8 +106,9 @@ def _buffer_view(d: mujoco.MjData, first: str, last: str) -> tuple[np.ndarray, A
 
     MuJoCo allocates every array of mjData's main buffer in one block ("all pointers point
     in it", ``mjData.buffer`` in mjdata.h), so the arrays between two of them are one span
-    of memory; one ``take`` of it reads several arrays at the price of one call. Each array
-    ``at`` names is checked to lie inside the span, at a whole number of float64s.
+    of memory; one read of it (:func:`_reader`) takes several arrays at the price of one
+    call. Each array ``at`` names is checked to lie inside the span, at a whole number of
+    float64s.
     """
     start = getattr(d, first).ctypes.data
     end_array = getattr(d, last)
@@ -180,8 +181,9 @@ class MuJoCoEngine:
 
     def _tyre_views(self, d: mujoco.MjData, lay: mujoco_world.Layout) -> None:
         """The tyre contact's buffers, and the views and flat indices its sample and apply
-        read at every step (valid for the life of ``d``): so that each mjData array is read
-        with one ``take`` of what is needed of it, as plain floats."""
+        read at every step (valid for the life of ``d``): so that what is needed of mjData's
+        main buffer is read with one struct read, as plain floats, and written with one
+        ``pack_into`` per carrier."""
         n_w = len(WHEELS)
         self._loads = [0.0] * n_w  # normal load per wheel of the last solve, N
         self._points = [[0.0, 0.0, 0.0] for _ in WHEELS]  # contact point per wheel
