@@ -16,8 +16,11 @@ frictionless (``condim`` 1) and the adapter samples and applies for
 
 from __future__ import annotations
 
+import functools
 import math
 import operator
+import struct
+from math import sqrt
 from pathlib import Path
 from typing import Any, ClassVar
 
@@ -36,19 +39,65 @@ BRAKE_TORQUE = 1e5  # N m: frictionloss of every wheel spin and the hitch's yaw,
 _new_pose = tuple.__new__  # Pose(*values) without the NamedTuple's Python-level __new__
 
 
-#: What tyre_sample reads of each wheel's carrier: (mjData array, its row length, index
-#: in the row): cvel's w_x, w_y, w_z, v_x, v_y and xmat's r_00, r_10 (the body's x axis).
-_CARRIER_READ = (
-    *(("cvel", 6, k) for k in range(5)),
-    ("xmat", 9, 0),
-    ("xmat", 9, 3),
-)
+#: What tyre_sample reads of mjData per carrier body, by array: (its row length, the
+#: indices in the row): the x axis (xmat r_00, r_10), the centre of mass (xipos, for
+#: tyre_apply's moments) and the velocity (cvel's w_x, w_y, w_z, v_x, v_y).
+_CARRIER_READ = {"xmat": (9, (0, 3)), "xipos": (3, (0, 1, 2)), "cvel": (6, (0, 1, 2, 3, 4))}
 
 
-def _load_rows(wheels: list[int], addresses: list[int]) -> list[tuple[int, int]]:
+#: One carrier's (force, torque) row of ``xfrc_applied``, packed into mjData's bytes.
+_XFRC_ROW = struct.Struct("6d")
+
+
+def _load_rows(wheels: list[int], addresses: list[int]) -> tuple[list, Any]:
     """``(wheel, efc row)`` of each contact on a wheel that has a constraint row, in the
-    list's order: each contact's wheel (-1: none) and efc address (-1: no row)."""
-    return [(w, a) for w, a in zip(wheels, addresses, strict=True) if w >= 0 and a >= 0]
+    list's order (each contact's wheel, -1: none, and efc address, -1: no row); and, if
+    every wheel has exactly one, an itemgetter of their rows in WHEELS order (else None).
+
+    With one row per wheel a wheel's load is that row's force: the sum over its rows
+    would only add it to 0.0, which can turn a -0.0 into 0.0, and the tyre treats both as
+    no load (:meth:`physics.tyre_contact.TyreForces.forces` tests ``F_z <= 0``).
+    """
+    rows = [(w, a) for w, a in zip(wheels, addresses, strict=True) if w >= 0 and a >= 0]
+    by_wheel = sorted(rows)
+    if [w for w, _ in by_wheel] != list(range(len(WHEELS))):
+        return rows, None
+    return rows, operator.itemgetter(*(a for _, a in by_wheel))
+
+
+def _gather(fields: list[tuple[int, str]]) -> struct.Struct:
+    """The :class:`struct.Struct` that reads the fields ``(byte offset, struct code)``,
+    ascending and not overlapping, of one buffer, skipping the bytes between them."""
+    out, end = ["="], 0
+    for offset, code in fields:
+        if offset < end:
+            raise RuntimeError("internal error: the fields to read overlap or are unordered")
+        if offset > end:
+            out.append(f"{offset - end}x")
+        out.append(code)
+        end = offset + struct.calcsize("=" + code)
+    return struct.Struct("".join(out))
+
+
+def _reader(view: np.ndarray, groups: dict[str, list[int]]) -> tuple[Any, dict[str, slice]]:
+    """``unpack_from`` of one :class:`struct.Struct` that reads the float64s of ``view``
+    at the indices of every group (pad bytes between them), and each group's slice of
+    the tuple it returns.
+
+    The tuple is in memory order; each group's indices must be ascending and no group's
+    may fall between another's (each group here is one mjData array), so that each group
+    is one slice, in its own order. One call of C reads them all, as plain floats.
+    """
+    at = sorted((i, name) for name, indices in groups.items() for i in indices)
+    names = [name for _, name in at]
+    slices = {}
+    for name, indices in groups.items():
+        first, n = names.index(name), len(indices)
+        if indices != sorted(indices) or names[first : first + n] != [name] * n:
+            raise RuntimeError(f"internal error: the read of {name} is not one ordered span")
+        slices[name] = slice(first, first + n)
+    read = _gather([(8 * i, "d") for i, _ in at]).unpack_from
+    return functools.partial(read, view), slices
 
 
 def _buffer_view(d: mujoco.MjData, first: str, last: str) -> tuple[np.ndarray, Any]:
@@ -57,8 +106,9 @@ def _buffer_view(d: mujoco.MjData, first: str, last: str) -> tuple[np.ndarray, A
 
     MuJoCo allocates every array of mjData's main buffer in one block ("all pointers point
     in it", ``mjData.buffer`` in mjdata.h), so the arrays between two of them are one span
-    of memory; one ``take`` of it reads several arrays at the price of one call. Each array
-    ``at`` names is checked to lie inside the span, at a whole number of float64s.
+    of memory; one read of it (:func:`_reader`) takes several arrays at the price of one
+    call. Each array ``at`` names is checked to lie inside the span, at a whole number of
+    float64s.
     """
     start = getattr(d, first).ctypes.data
     end_array = getattr(d, last)
@@ -131,8 +181,9 @@ class MuJoCoEngine:
 
     def _tyre_views(self, d: mujoco.MjData, lay: mujoco_world.Layout) -> None:
         """The tyre contact's buffers, and the views and flat indices its sample and apply
-        read at every step (valid for the life of ``d``): so that each mjData array is read
-        with one ``take`` of what is needed of it, as plain floats."""
+        read at every step (valid for the life of ``d``): so that what is needed of mjData's
+        main buffer is read with one struct read, as plain floats, and written with one
+        ``pack_into`` per carrier."""
         n_w = len(WHEELS)
         self._loads = [0.0] * n_w  # normal load per wheel of the last solve, N
         self._points = [[0.0, 0.0, 0.0] for _ in WHEELS]  # contact point per wheel
@@ -145,37 +196,38 @@ class MuJoCoEngine:
         self._last_contact = [-1] * n_w
         self._every_wheel = False
         self._pick_points = operator.itemgetter(*range(n_w))  # each wheel's last contact
-        self._adrs_bytes = b""  # the list's efc addresses, as read
-        self._rows: list[tuple[int, int]] = []  # (wheel, efc row) of each wheel's contact
+        self._ids: tuple[int, ...] | None = None  # the list's geom pairs and rows, as read
+        # (wheel, efc row) of each wheel's contact, and the rows' itemgetter (_load_rows).
+        self._rows: tuple[list, Any] = ([], None)
         self._rows_ncon = 0  # the length of the list _load_rows was read on
         # Views of the contact list's fields per number of contacts (_contact_fields).
-        self._contact_views: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        self._contact_views: dict[int, tuple] = {}
         self._contact_start: int | None = None
-        # (wheel, efc row) of each wheel-floor contact with a row, in the list's order, of
-        # the current contact list as tyre_sample read it; None once the list may have
-        # changed (_cache_loads then reads the list itself).
-        self._load_rows: list[tuple[int, int]] | None = None
-        # The carriers, each body once (sorted ids), and the wheels on each (WHEELS order).
-        carriers = self._carrier_ids = sorted(set(lay.carriers))
-        self._carrier_slot = [carriers.index(b) for b in lay.carriers]
+        # _load_rows of each wheel-floor contact of the current contact list as tyre_sample
+        # read it; None once the list may have changed (_cache_loads then reads the list).
+        self._load_rows: tuple[list, Any] | None = None
+        # The carriers, each body once (ascending ids), and on each its wheels in WHEELS
+        # order, each with its slices in the sample and the forces: (n, 5 n, 5 n + 5, 2 n,
+        # 2 n + 1).
+        carriers = sorted(set(lay.carriers))
         self._carrier_wheels = [
-            [n for n, c in enumerate(lay.carriers) if c == b] for b in carriers
+            tuple((n, 5 * n, 5 * n + 5, 2 * n, 2 * n + 1)
+                  for n, c in enumerate(lay.carriers) if c == b)
+            for b in carriers
         ]  # fmt: skip
         # One flat view over mjData's arrays from xfrc_applied to cvel (_buffer_view), and
-        # the indices in it of what tyre_sample reads (one take, WHEELS order): the vehicle
-        # tree's subtree centre of mass; per wheel its carrier's cvel (w_x, w_y, w_z, v_x,
-        # v_y) and x axis (xmat r_00, r_10); per carrier its centre of mass (xipos).
+        # one struct read (_reader) of what tyre_sample needs of it: the vehicle tree's
+        # subtree centre of mass, and per carrier _CARRIER_READ.
         self._buffer, at = _buffer_view(d, "xfrc_applied", "cvel")
-        self._sample_at = np.array(
-            [at("subtree_com", 3 * lay.root_body + k) for k in range(3)]
-            + [at(a, n * b + k) for b in lay.carriers for a, n, k in _CARRIER_READ]
-            + [at("xipos", 3 * b + k) for b in carriers for k in range(3)]
-        )
-        self._com: list[float] = []  # the carriers' centres of mass of the last sample
-        # xfrc_applied of every carrier, (force, torque) rows, written with one assignment.
-        self._xfrc_at = np.array(
-            [at("xfrc_applied", 6 * b + k) for b in carriers for k in range(6)]
-        )
+        reads = {"subtree_com": [at("subtree_com", 3 * lay.root_body + k) for k in range(3)]}
+        for name, (n, ks) in _CARRIER_READ.items():
+            reads[name] = [at(name, n * b + k) for b in carriers for k in ks]
+        self._read, slices = _reader(self._buffer, reads)
+        self._read_slices = tuple(slices[name] for name in ("subtree_com", *_CARRIER_READ))
+        self._com: tuple[float, ...] = ()  # the carriers' centres of mass of the last sample
+        # xfrc_applied as bytes, and each carrier's (force, torque) row's byte offset in it.
+        self._xfrc = memoryview(d.xfrc_applied).cast("B")
+        self._xfrc_offsets = [_XFRC_ROW.size * b for b in carriers]
 
     def settings_in_use(self) -> dict[str, Any]:
         """The settings the compiled model holds (:func:`physics.mujoco_world.settings_in_use`)."""
@@ -340,24 +392,32 @@ class MuJoCoEngine:
         with ``mj_forward`` after :meth:`tyre_sample` must sample again before stepping.)
         """
         d = self.data
-        loads = [0.0] * len(WHEELS)
-        rows = self._load_rows
+        load_rows = self._load_rows
         ncon = d.ncon
-        if rows is not None and self._rows_ncon != ncon:  # not the list sampled: read it
-            rows = None
-        if rows is None and ncon:
-            geom, efc_address, _ = self._contact_fields(ncon)
-            self._map_contacts(geom)
-            rows = _load_rows(self._contact_wheel, efc_address.tolist())
+        if load_rows is not None and self._rows_ncon != ncon:  # not the list sampled
+            load_rows = None
+        if load_rows is None:  # read the list
+            if ncon:
+                geom, efc_address, *_ = self._contact_fields(ncon)
+                self._map_contacts(geom)
+                load_rows = _load_rows(self._contact_wheel, efc_address.tolist())
+            else:
+                load_rows = ([], None)
+        rows, pick = load_rows
+        if pick is not None:  # one row per wheel
+            self._loads = pick(d.efc_force.tolist())
+            return
+        loads = [0.0] * len(WHEELS)
         if rows:
             efc = d.efc_force.tolist()
             for w, a in rows:
                 loads[w] += efc[a]
         self._loads = loads
 
-    def _contact_fields(self, ncon: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def _contact_fields(self, ncon: int) -> tuple:
         """Views of the contact list's ``geom``, ``efc_address`` and ``pos`` when it has
-        ``ncon`` contacts, made once per ``ncon``.
+        ``ncon`` contacts, and a read of every contact's geom pair and efc address, ``(g1,
+        g2, a, ...)``, as plain ints (one :class:`struct.Struct`); made once per ``ncon``.
 
         MuJoCo puts the list at the start of mjData's arena at every collision
         (``mj_clearEfc``: ``d->contact = (mjContact*) d->arena``, src/engine/engine_io.h), so
@@ -367,12 +427,32 @@ class MuJoCoEngine:
         fields = self._contact_views.get(ncon)
         if fields is None:
             con = self.data.contact
-            fields = con.geom, con.efc_address, con.pos
-            start = fields[2].ctypes.data
+            start = con.pos.ctypes.data
             if self._contact_start is None:
                 self._contact_start = start
             elif start != self._contact_start:
                 raise RuntimeError("mjData.contact moved: the kept views would be stale")
+            # Byte offsets from the first contact's point: the list is an array of
+            # mjContact (stride bytes each), read up to the last contact's efc address.
+            stride = con.pos.strides[0]
+            at_geom = con.geom.ctypes.data - start
+            at_adr = con.efc_address.ctypes.data - start
+            if con.geom.dtype != np.int32 or con.efc_address.dtype != np.int32:
+                raise RuntimeError("mjContact's geom and efc_address are not int32")
+            end = (ncon - 1) * stride + at_adr + 4
+            span = np.lib.stride_tricks.as_strided(
+                con.pos, shape=(-(-end // 8),), strides=(8,), writeable=False
+            )
+            ids = _gather(
+                [(i * stride + at, code) for i in range(ncon)
+                 for at, code in ((at_geom, "ii"), (at_adr, "i"))]
+            )  # fmt: skip
+            fields = (
+                con.geom,
+                con.efc_address,
+                con.pos,
+                functools.partial(ids.unpack_from, span),
+            )
             self._contact_views[ncon] = fields
         return fields
 
@@ -382,7 +462,7 @@ class MuJoCoEngine:
         an itemgetter of them if every wheel has one), kept with the pairs (as bytes)."""
         floor, wheel_of = self._floor, self._wheel_of
         self._geoms = geom.tobytes()
-        self._adrs_bytes = b""  # the rows (wheel, efc row) are read again on this map
+        self._ids = None  # the rows (wheel, efc row) are read again on this map
         self._contact_wheel = [
             wheel_of[g2] if g1 == floor else wheel_of[g1] if g2 == floor else -1
             for g1, g2 in geom.tolist()
@@ -404,41 +484,48 @@ class MuJoCoEngine:
         The carrier's velocity at a point p is ``v + w x (p - c)`` from its ``cvel`` (angular,
         then linear at the subtree centre of mass c of the vehicle's tree, fixed-frame
         axes). A wheel without contact takes the point below its centre. Plain floats:
-        each array is read once, what is needed of it with one ``take``; the contact list's
-        wheels are mapped again only when its geom pairs change (they rarely do), and its
-        efc addresses read again only when they change.
+        the contact list's geom pairs and rows checked with one struct read
+        (:meth:`_contact_fields`), the points read with ``tolist``, the carriers with one
+        struct read of the main buffer (:func:`_reader`). The list's wheels are mapped
+        again only when its geom pairs change (they rarely do), and its rows read again
+        only when its geom pairs or efc addresses change.
         """
         d = self.data
         ncon = d.ncon
         if ncon:
-            geom, adrs, pos = self._contact_fields(ncon)
-            if geom.tobytes() != self._geoms:
-                self._map_contacts(geom)
-            if adrs.tobytes() != self._adrs_bytes:
-                self._adrs_bytes = adrs.tobytes()
+            geom, adrs, pos, read_ids = self._contact_fields(ncon)
+            ids = read_ids()
+            if ids != self._ids:  # the geom pairs or the efc addresses changed
+                if geom.tobytes() != self._geoms:
+                    self._map_contacts(geom)
+                self._ids = ids
                 self._rows = _load_rows(self._contact_wheel, adrs.tolist())
             self._load_rows, self._rows_ncon = self._rows, ncon
-            if self._every_wheel:  # the points, WHEELS order
+            if self._every_wheel:  # the points, WHEELS order (tolist: cheaper than a
+                # struct read here, which would have to group the floats in threes)
                 points = self._pick_points(pos.tolist())
             else:
                 points = self._points_below(pos.tolist())
         else:
-            self._load_rows, self._rows_ncon = [], 0
+            self._load_rows, self._rows_ncon = ([], None), 0
             points = self._points_below([])
         self._points = points
-        values = self._buffer.take(self._sample_at).tolist()
-        n_v = 3 + len(_CARRIER_READ) * len(WHEELS)  # the centre of mass, then per wheel
-        cx, cy, cz = values[:3]
-        self._com = values[n_v:]
-        per_wheel = iter(values[3:n_v])
-        sqrt = math.sqrt
-        out = []
-        for (px, py, pz), wx, wy, wz, vx, vy, hx, hy, load in zip(
-            points, *[per_wheel] * len(_CARRIER_READ), self._loads, strict=True
+        values = self._read()
+        at_com, at_axis, at_xipos, at_cvel = self._read_slices
+        cx, cy, cz = values[at_com]
+        self._com = values[at_xipos]
+        axes, cvel = iter(values[at_axis]), iter(values[at_cvel])
+        loads = self._loads
+        out = [0.0] * (5 * len(WHEELS))
+        for wheels, hx, hy, wx, wy, wz, vx, vy in zip(
+            self._carrier_wheels, axes, axes, cvel, cvel, cvel, cvel, cvel, strict=True
         ):
-            rx, ry, rz = px - cx, py - cy, pz - cz
             norm = sqrt(hx * hx + hy * hy)
-            out += (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, hx / norm, hy / norm, load)
+            c, s = hx / norm, hy / norm  # the heading, once per carrier
+            for n, i, j, _, _ in wheels:
+                px, py, pz = points[n]
+                rx, ry, rz = px - cx, py - cy, pz - cz
+                out[i:j] = (vx + wy * rz - wz * ry, vy + wz * rx - wx * rz, c, s, loads[n])
         return out
 
     def _points_below(self, pos: list[list[float]]) -> list[list[float]]:
@@ -461,16 +548,17 @@ class MuJoCoEngine:
         """Apply per wheel ``(F_x, F_y)`` (N, fixed frame) at its contact point to its
         carrier, for the next step: ``xfrc_applied`` (force, and its moment ``(p - x_i) x F``
         about the body's centre of mass ``xipos``), every carrier's row rewritten each
-        step (``mj_step`` does not clear it), all rows in one assignment. The centres of
+        step (``mj_step`` does not clear it), packed into mjData's bytes. The centres of
         mass are those of the last :meth:`tyre_sample`, as are the points."""
         self._applied = forces
         com = iter(self._com)
-        points = self._points
-        rows = []  # (force, torque) per carrier, the sums over its wheels in WHEELS order
-        for cx, cy, cz, wheels in zip(com, com, com, self._carrier_wheels, strict=True):
-            fx_b = fy_b = tx = ty = tz = 0.0
-            for n in wheels:
-                fx, fy = forces[2 * n], forces[2 * n + 1]
+        points, xfrc, pack = self._points, self._xfrc, _XFRC_ROW.pack_into
+        for cx, cy, cz, wheels, offset in zip(
+            com, com, com, self._carrier_wheels, self._xfrc_offsets, strict=True
+        ):
+            fx_b = fy_b = tx = ty = tz = 0.0  # the sums over its wheels, in WHEELS order
+            for n, _, _, i, j in wheels:
+                fx, fy = forces[i], forces[j]
                 px, py, pz = points[n]
                 rx, ry, rz = px - cx, py - cy, pz - cz
                 fx_b += fx
@@ -478,8 +566,7 @@ class MuJoCoEngine:
                 tx -= rz * fy  # (r x F) with F = (fx, fy, 0)
                 ty += rz * fx
                 tz += rx * fy - ry * fx
-            rows += (fx_b, fy_b, 0.0, tx, ty, tz)
-        self._buffer[self._xfrc_at] = rows
+            pack(xfrc, offset, fx_b, fy_b, 0.0, tx, ty, tz)
 
     # -- diagnostics ------------------------------------------------------------------------
     def _contacts(self) -> tuple[list, list, list]:
