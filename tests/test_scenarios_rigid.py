@@ -79,7 +79,7 @@ def test_steady_turn_off_tracking_at_0_22_within_5_mm_of_exact(engine) -> None:
     assert err < 0.005, f"{engine}: off-tracking {1000 * err:.2f} mm from the exact value"
 
 
-#: Off-tracking error over the 5 m after the default scenario's settle, measured: 0.837 mm
+#: Off-tracking error over the 5 m after the default scenario's settle, measured: 0.751 mm
 #: for PyBullet and 0.608 mm for MuJoCo (over the whole last lap, the README's figures,
 #: 1.42 and 0.61 mm). Bounds 3x these, inside the README's target of 5 mm.
 SETTLED_BOUND = {"pybullet": 0.0025, "mujoco": 0.0018}  # m
