@@ -44,9 +44,11 @@ def test_a_local_cluster_gives_the_process_pools_results_bit_for_bit(study_file,
     pytest.importorskip("distributed", reason="the cluster test needs the dask extra")
     study = load_study(study_file)
     pool = run_study(study, tmp_path / "pool", jobs=2, progress=False)
-    cluster = run_study(study, tmp_path / "dask", jobs=2, scheduler="local-dask", progress=False)
+    # One Dask worker (each one is a spawned nanny and worker process that import the
+    # project: about 2 s of CPU apiece); the pool's two forked workers run the same cases.
+    cluster = run_study(study, tmp_path / "dask", jobs=1, scheduler="local-dask", progress=False)
     assert pool.workers.kind == "process pool" and cluster.workers.kind == "local-dask"
-    assert cluster.workers.count == 2 and cluster.ran == pool.ran == 4
+    assert cluster.workers.count == 1 and cluster.ran == pool.ran == 4
     assert figures(cluster.rows) == figures(pool.rows)  # == on floats: bit for bit
     assert {r["status"] for r in cluster.rows} == {"ok"}
     assert all(r["max_B"] > 0 for r in cluster.rows)
