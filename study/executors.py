@@ -88,6 +88,14 @@ class _LocalPool(cf.Executor):
 
     :meth:`start` makes it at once: call it before starting threads of one's own, so that
     the workers are forked from a process with no other thread running.
+
+    The workers are forked from a short-lived thread of their own (:func:`_fork_workers`),
+    so that each worker runs its cases on that thread's shallow Python stack, the same
+    wherever the pool is opened. Forked from the caller's thread, a worker inherits the
+    caller's call depth: inside pytest that put the run loops' calls at a boundary of
+    CPython 3.11's frame-stack chunks, where every call and return mapped and unmapped a
+    16 KiB chunk (926,000 times in one quick tyre sweep, its workers 26 s of CPU against
+    10.5 s; CPython gh-142183, fixed in 3.13 and later by keeping one spare chunk).
     """
 
     def __init__(self, jobs: int) -> None:
@@ -103,8 +111,8 @@ class _LocalPool(cf.Executor):
                 else:
                     self._pool = cf.ProcessPoolExecutor(max_workers=self.jobs)
                     # With fork, the first submit starts every worker (Python 3.11): do it
-                    # here, from this thread, and wait until they are up.
-                    self._pool.submit(os.getpid).result()
+                    # here, and wait until they are up.
+                    _fork_workers(self._pool)
             return self._pool
 
     def submit(self, fn: Callable[..., Any], /, *args: Any, **kwargs: Any) -> cf.Future:
@@ -115,6 +123,24 @@ class _LocalPool(cf.Executor):
             pool = self._pool
         if pool is not None:
             pool.shutdown(wait=wait, cancel_futures=cancel_futures)
+
+
+def _fork_workers(pool: cf.ProcessPoolExecutor) -> None:
+    """Start ``pool``'s workers from a new thread (its first submit forks them all) and
+    wait for them: each worker then runs on that thread's stack alone (:class:`_LocalPool`)."""
+    failed: list[BaseException] = []
+
+    def first_submit() -> None:
+        try:
+            pool.submit(os.getpid).result()
+        except BaseException as exc:  # re-raised in the caller's thread
+            failed.append(exc)
+
+    starter = threading.Thread(target=first_submit, name="pool-start")
+    starter.start()
+    starter.join()
+    if failed:
+        raise failed[0]
 
 
 _ONE_CASE = threading.Lock()

@@ -111,3 +111,27 @@ def test_without_dask_the_scheduler_option_says_what_to_install(
         "trailer-xval study: error: --scheduler needs Dask distributed: "
         "pip install 'tractor-trailer-xval[dask]'"
     )
+
+
+def _depth() -> int:
+    """The caller's Python call depth, in frames."""
+    frame, n = sys._getframe(1), 0
+    while frame is not None:
+        frame, n = frame.f_back, n + 1
+    return n
+
+
+def _depth_in_a_worker(extra: int) -> int:
+    """The call depth at which a local pool's worker runs a case, with the pool opened
+    ``extra`` frames deeper than the caller."""
+    if extra:
+        return _depth_in_a_worker(extra - 1)
+    with executors.open_executor(2) as (pool, _):
+        return pool.submit(_depth).result()
+
+
+def test_a_pools_workers_run_at_one_depth_wherever_it_is_opened():
+    """The workers are forked from a thread of their own: a case runs at the same call
+    depth whether the pool was opened from the command line or 40 frames down inside
+    pytest (CPython 3.11's frame-stack chunks thrash at an unlucky depth: _LocalPool)."""
+    assert _depth_in_a_worker(0) == _depth_in_a_worker(40)
