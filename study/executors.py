@@ -87,15 +87,16 @@ class _LocalPool(cf.Executor):
     """A process pool made when the first case has to run (a resumed study may need none).
 
     :meth:`start` makes it at once: call it before starting threads of one's own, so that
-    the workers are forked from a process with no other thread running.
+    the workers are forked from a process in which no other thread runs (the caller's
+    waits for the one that forks).
 
     The workers are forked from a short-lived thread of their own (:func:`_fork_workers`),
     so that each worker runs its cases on that thread's shallow Python stack, the same
     wherever the pool is opened. Forked from the caller's thread, a worker inherits the
     caller's call depth: inside pytest that put the run loops' calls at a boundary of
     CPython 3.11's frame-stack chunks, where every call and return mapped and unmapped a
-    16 KiB chunk (926,000 times in one quick tyre sweep, its workers 26 s of CPU against
-    10.5 s; CPython gh-142183, fixed in 3.13 and later by keeping one spare chunk).
+    16 KiB chunk (926,000 times in one quick tyre sweep, its workers 26.2 s of CPU against
+    12.5 s; CPython gh-142183, fixed in 3.13 and later by keeping one spare chunk).
     """
 
     def __init__(self, jobs: int) -> None:
