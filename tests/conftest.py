@@ -78,6 +78,29 @@ SHARED_RUN_MODULES = frozenset({
 })  # fmt: skip
 
 
+#: The costliest test files, costliest first (CPU seconds in the suite, from ``PYTHONPATH=bench
+#: python -m pytest -p suite_cpu`` and ``python bench/suite_cpu.py``, 2026-12-23): the shared
+#: runs' group about 60 s, test_scenarios_rigid 25, test_sweep 14, test_tyre_limit 13,
+#: test_cornering 11, test_install 11, test_settings_spread 10, then 5-8 s each. With ``--dist
+#: loadfile`` a free worker takes the next file in collection order, so the long files start
+#: first and the short ones even out the two workers' ends (longest first). The other files
+#: follow in their own order; within a file the order is unchanged.
+LONGEST_FIRST = (
+    *sorted(SHARED_RUN_MODULES), "test_scenarios_rigid.py", "test_sweep.py",
+    "test_tyre_limit.py", "test_cornering.py", "test_install.py", "test_settings_spread.py",
+    "test_studies.py", "test_converge.py", "test_reverse.py", "test_executors.py",
+    "test_measured.py", "test_replay.py", "test_dynamic.py", "test_cli.py",
+)  # fmt: skip
+
+
+def pytest_collection_modifyitems(session, config, items):
+    """The files of :data:`LONGEST_FIRST` first, in its order (a stable sort)."""
+    from pathlib import Path
+
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(Path(str(item.fspath)).name, len(rank)))
+
+
 def pytest_xdist_make_scheduler(config, log):
     """With ``--dist loadfile`` (pyproject.toml): one test file per worker, as xdist's own
     scheduling, but :data:`SHARED_RUN_MODULES` count as one file."""
