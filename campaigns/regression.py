@@ -29,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from campaigns.converge import DEFAULT_STEPS, run_convergence
-from campaigns.sweep import DEFAULT_SPEEDS, DEFAULT_TOLERANCE, SweepResult, default_sweep, run_sweep
+from campaigns.sweep import DEFAULT_SPEEDS, SweepResult, default_sweep
 from compare.comparison import (
     ENGINES,
     PAIRS,
@@ -146,13 +146,8 @@ def golden_sweep(jobs: int | None = None, from_speed: float | None = None) -> Sw
     below ``from_speed`` passes, the default sweep's bracket comes from the speeds above,
     so both give the same limits bit for bit (each run builds a fresh world)."""
     scenario, params, driver, settings, build = default_setup(DEFAULT_SPEEDS[0])
-    if from_speed is None:
-        return default_sweep(scenario, params, driver, settings, build, jobs=jobs)
-    speeds = [v for v in DEFAULT_SPEEDS if v >= from_speed]
-    return run_sweep(
-        speeds, dataclasses.replace(scenario, speed=speeds[0]), params, driver, settings,
-        build, tolerance=DEFAULT_TOLERANCE, jobs=jobs, progress=False,
-    )  # fmt: skip
+    speeds = [v for v in DEFAULT_SPEEDS if from_speed is None or v >= from_speed]
+    return default_sweep(scenario, params, driver, settings, build, jobs=jobs, speeds=speeds)
 
 
 def golden_limit(jobs: int | None = None) -> dict[str, Any]:

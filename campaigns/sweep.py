@@ -1295,12 +1295,14 @@ def default_sweep(
     jobs: int | None = None,
     engines: Sequence[str] | None = None,
     converge_steps: Sequence[int] | None = None,
+    speeds: Sequence[float] = DEFAULT_SPEEDS,
 ) -> SweepResult:
     """The default speeds and tolerance: ``trailer-xval sweep --single-step`` with no other
     options, or, with ``converge_steps`` (the CLI's default is
-    :data:`campaigns.converge.DEFAULT_STEPS`), ``trailer-xval sweep`` with no options."""
+    :data:`campaigns.converge.DEFAULT_STEPS`), ``trailer-xval sweep`` with no options;
+    ``speeds`` a part of the default grid (the golden regression's)."""
     return run_sweep(
-        DEFAULT_SPEEDS, dataclasses.replace(scenario, speed=DEFAULT_SPEEDS[0]), params,
+        speeds, dataclasses.replace(scenario, speed=speeds[0]), params,
         steering, physics_settings, build, tolerance=DEFAULT_TOLERANCE, jobs=jobs,
         progress=False, engines=engines, converge_steps=converge_steps,
     )  # fmt: skip

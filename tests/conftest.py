@@ -95,10 +95,8 @@ LONGEST_FIRST = (
 
 def pytest_collection_modifyitems(session, config, items):
     """The files of :data:`LONGEST_FIRST` first, in its order (a stable sort)."""
-    from pathlib import Path
-
     rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
-    items.sort(key=lambda item: rank.get(Path(str(item.fspath)).name, len(rank)))
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
 
 
 def pytest_xdist_make_scheduler(config, log):
