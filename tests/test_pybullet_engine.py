@@ -8,6 +8,7 @@ Each bound states the figure measured beside it.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 from pathlib import Path
 
@@ -45,23 +46,23 @@ def _lane_change(speed: float) -> tuple[Scenario, HODFDriver]:
     return scenario, HODFDriver.for_scenario(scenario, default_gains(PARAMS))
 
 
+@functools.cache
+def _straight(speed: float) -> Trajectory:
+    """20 m straight at ``speed``, the default settings; once per module."""
+    return simulate_rigid(Scenario(speed=speed, lane_width=0.0, distance=20.0), PARAMS, STRAIGHT)
+
+
 @pytest.fixture(scope="module", params=[0.22, 4.0], ids=["0.22mps", "4mps"])
 def straight(request: pytest.FixtureRequest) -> Trajectory:
-    scenario = Scenario(speed=request.param, lane_width=0.0, distance=20.0)
-    return simulate_rigid(scenario, PARAMS, STRAIGHT)
+    return _straight(request.param)
 
 
 @pytest.fixture(scope="module")
 def lane_change() -> dict[str, Trajectory]:
     scenario, driver = _lane_change(0.22)
-    # The default settings (1/240 s) and the same at 1/480 s: simulate_rigid(scenario,
-    # PARAMS, driver[, PhysicsSettings.from_options(time_step=1 / 480)]), run once per
-    # session (the 480 run is also the golden convergence check's).
-    return {
-        "exact": simulate_exact(scenario, PARAMS, driver),
-        "dt": default_run("pybullet"),
-        "dt/2": default_run("pybullet", 480),
-    }
+    # The default settings (1/240 s): simulate_rigid(scenario, PARAMS, driver), run once per
+    # session (conftest.default_run).
+    return {"exact": simulate_exact(scenario, PARAMS, driver), "dt": default_run("pybullet")}
 
 
 # -- closed forms ------------------------------------------------------------------------
@@ -69,7 +70,7 @@ def test_straight_run_stays_straight(straight: Trajectory) -> None:
     v = straight.scenario["speed"]
     assert straight.ok, straight.message
     assert straight["s"][-1] >= 20.0
-    # Drift over 20 m, measured: 2.58 mm and 0.0129 deg at 0.22 m/s, 0.056 mm and
+    # Drift over 20 m, measured: -3.34 mm and -0.0212 deg at 0.22 m/s, 0.056 mm and
     # 0.00051 deg at 4 m/s.
     y_bound, theta_bound = {0.22: (0.006, 0.03), 4.0: (0.00015, 0.0015)}[v]  # m, deg
     assert abs(straight["y_B"][-1]) < y_bound
@@ -119,21 +120,25 @@ def test_slow_lane_change_agrees_with_exact_kinematics(
     assert cross_track(phys, exact, point).max < 0.002  # m (measured 0.80-0.88 mm)
 
 
-def test_at_0_22_the_deviation_is_not_first_order_in_the_step(
-    lane_change: dict[str, Trajectory],
-) -> None:
+def test_at_0_22_the_straight_drift_changes_sign_with_the_step() -> None:
     """With the pitch-free hitch, PyBullet's engine contact at 0.22 m/s is not first-order in
-    the step: the worst deviation over A, B, D, measured, is 0.88 mm at 1/240 s, 2.02 mm at
-    1/480 s, 0.72 mm at 1/960 s and 0.40 mm at 1/1920 s (the last two by the same runs at
-    those steps, outside the suite). On a straight 10 m run the tractor yaws at a constant
-    rate, -10.6, +27.8 and +5.5 mdeg per 10 m at 240, 480 and 960 steps per s: a drift
-    whose sign changes with the step, not a lag that shrinks with it (docs/engines.md).
-    With the yaw-only hitch the same runs gave 0.77, 0.45 and 0.19 mm, first-order."""
-    exact = lane_change["exact"]
-    full = max(cross_track(lane_change["dt"], exact, p).max for p in "ABD")
-    half = max(cross_track(lane_change["dt/2"], exact, p).max for p in "ABD")
-    assert full < 0.002 and half < 0.005  # m (measured 0.88 and 2.02 mm)
-    assert 0.25 < full / half < 0.7  # measured 0.434: halving the step does not halve it
+    the step: the lane change's worst deviation over A, B, D is 0.88 mm at 1/240 s, 2.02 mm
+    at 1/480 s, 0.72 mm at 1/960 s and 0.40 mm at 1/1920 s (the golden file's convergence
+    block, made by ``python dev/regression.py``; docs/engines.md). What the suite checks is
+    the cause: on a straight run the tractor yaws at a constant rate whose sign changes with
+    the step, a drift of the contact and not a lag that shrinks with it. Measured at 10 m:
+    -10.585 mdeg at 240 and +27.815 mdeg at 480 steps per s (+5.502 at 960). The 10 m at 480
+    cost 1.7 s of CPU; the 45 m lane change at 480 that this test ran before, 10 s.
+    With the yaw-only hitch the lane change gave 0.77, 0.45 and 0.19 mm, first-order."""
+    straight = _straight(0.22)
+    sc = Scenario(speed=0.22, lane_width=0.0, distance=10.0)
+    half = simulate_rigid(sc, PARAMS, STRAIGHT, PhysicsSettings.from_options(time_step=1 / 480))
+    assert half.ok, half.message
+    at_10 = np.argmin(np.abs(straight["s"] - 10.0))
+    full_mdeg = 1000 * math.degrees(straight["theta"][at_10])
+    half_mdeg = 1000 * math.degrees(half["theta"][-1])
+    assert -25.0 < full_mdeg < -4.0 and 10.0 < half_mdeg < 70.0  # measured -10.59, +27.82
+    assert -0.8 < full_mdeg / half_mdeg < -0.2  # measured -0.381: halving the step flips it
 
 
 def test_slow_lane_change_diagnostics(lane_change: dict[str, Trajectory]) -> None:

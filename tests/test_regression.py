@@ -308,21 +308,20 @@ def test_golden_uncertainty_is_the_formulas_on_the_golden_deviations():
 
 @pytest.mark.slow
 def test_regression_convergence_runs():
-    """The stored deviations come back: PyBullet at 0.22 m/s at 480 steps per second (the
-    finer two levels take 25 s more and are not rerun here), and MuJoCo at 4 m/s at all
-    three (PyBullet's 4 m/s levels: tests/test_converge.py, the predictive check). MuJoCo's
-    0.22 m/s levels are not rerun: its 480 level alone is 98,000 steps, and its 240 level
-    there is test_regression_at_speed's.
+    """The stored deviations come back: MuJoCo at 4 m/s at all three steps (PyBullet's
+    4 m/s levels: tests/test_converge.py, the predictive check). Neither engine's 0.22 m/s
+    levels are rerun: their 480 level alone is 98,000 steps (10 s of CPU for PyBullet), and
+    their 240 level there is test_regression_at_speed's; PyBullet's step dependence at
+    0.22 m/s is checked through its cause, the straight run's drift
+    (tests/test_pybullet_engine.py).
 
     Each run is the convergence study's case (campaigns.converge.convergence_cases: the
     default settings at time step 1/N), run in this process once per test session
-    (conftest.default_run; PyBullet's 0.22 m/s run at 480 is also the step-halving check's
-    in tests/test_pybullet_engine.py), and measured as the sweep measures its rows."""
+    (conftest.default_run), and measured as the sweep measures its rows."""
     from compare.runs import measure
     from study.runner import exact_reference
 
-    runs = [("pybullet", 0.22, 480)]
-    runs += [("mujoco", 4.0, n) for n in (480, 960, 1920)]
+    runs = [("mujoco", 4.0, n) for n in (480, 960, 1920)]
     stored = GOLDEN["convergence"]
     problems: list[str] = []
     for engine, speed, steps in runs:

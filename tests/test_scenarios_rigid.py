@@ -15,7 +15,7 @@ from compare.comparison import pair_metrics
 from kinematic.driver import HODFDriver, default_gains
 from kinematic.exact import simulate_exact
 from kinematic.params import VehicleParams
-from kinematic.scenarios import SETTLE, SteadyTurn, completion, headland_turn, steady_turn
+from kinematic.scenarios import SteadyTurn, completion, headland_turn, steady_turn
 from physics.engine import engine_names
 from physics.loop import simulate_rigid
 
@@ -79,24 +79,32 @@ def test_steady_turn_off_tracking_at_0_22_within_5_mm_of_exact(engine) -> None:
     assert err < 0.005, f"{engine}: off-tracking {1000 * err:.2f} mm from the exact value"
 
 
-#: Off-tracking error over the 5 m after the default scenario's settle, measured: 0.751 mm
-#: for PyBullet and 0.608 mm for MuJoCo (over the whole last lap, the README's figures,
-#: 1.42 and 0.61 mm). Bounds 3x these, inside the README's target of 5 mm.
-SETTLED_BOUND = {"pybullet": 0.0025, "mujoco": 0.0018}  # m
+#: Where the settle test's 5 m window starts: the exact model is itself within 0.17 mm of
+#: the steady off-tracking from 35 m on (measured: 14.6 mm at 20 m, 1.12 mm at 30 m, 0.17 mm
+#: at 35 and 40 m, 0.0016 mm at the scenario's 60 m), so the rigid bodies' error there is
+#: theirs, not the transient's.
+SETTLED_FROM = 35.0  # m
+#: Off-tracking error over the 5 m after SETTLED_FROM, measured: 0.363 mm for PyBullet and
+#: 0.566 mm for MuJoCo (after the scenario's whole 60 m settle 0.751 and 0.608 mm; over the
+#: whole last lap, the README's figures, 1.42 and 0.61 mm). Bounds about 3x these, inside
+#: the README's target of 5 mm.
+SETTLED_BOUND = {"pybullet": 0.0011, "mujoco": 0.0017}  # m
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("engine", ENGINES)
 def test_default_steady_turn_settles_to_the_exact_off_tracking(engine) -> None:
-    # The default scenario from its straight start: after its 60 m settle the off-tracking
-    # is within a few mm of the exact value. The run stops 5 m into the lap (65 m, 71,000
-    # steps at 0.22 m/s, against 123 m and 134,000 for the whole lap): the steady turn
-    # itself is the steady start's test above, the whole lap campaigns.figures' (README).
-    sc = steady_turn(distance=SETTLE + 5.0)
+    # The default scenario from its straight start: once the start transient has died
+    # (SETTLED_FROM) the off-tracking is within a few mm of the exact value. The run stops
+    # 5 m later (40 m, 43,600 steps at 0.22 m/s, against 65 m for the scenario's own 60 m
+    # settle and 134,000 steps for the whole lap): the steady turn itself is the steady
+    # start's test above, the whole lap campaigns.figures' (README).
+    sc = steady_turn(distance=SETTLED_FROM + 5.0)
     rigid = simulate_rigid(sc, TABLE3, driver(sc), engine=engine)
     assert rigid.ok
-    assert rigid["s"][-1] >= SETTLE + 5.0 - 0.01
-    err = np.max(np.abs(off_tracking(rigid, SETTLE) - SteadyTurn(10.0, TABLE3).off_tracking))
+    assert rigid["s"][-1] >= SETTLED_FROM + 5.0 - 0.01
+    turn = SteadyTurn(10.0, TABLE3)
+    err = np.max(np.abs(off_tracking(rigid, SETTLED_FROM) - turn.off_tracking))
     bound = SETTLED_BOUND.get(engine, 0.005)  # an engine not measured yet: the target
     assert err < bound, f"{engine}: off-tracking {1000 * err:.2f} mm from the exact value"
 
