@@ -102,14 +102,15 @@ def test_a_seeded_search_moves_to_the_next_bracket_then_falls_back_on_the_grid(l
 
 @pytest.fixture(scope="module")
 def quick(tmp_path_factory):
-    """``sweep --quick`` on the first 4 m of the lane change with MuJoCo, to 1 cm: the
+    """``sweep --quick`` on the first 3 m of the lane change with MuJoCo, to 1 cm: the
     dynamic model's three searches and its tolerance runs, and MuJoCo at the default step
     from seeds 5 % either side of the dynamic model's limit (their moves: the test above).
-    Measured: dynamic 0.95 m/s (0.93-0.97), band 0.78-1.10 m/s, rtol x1/100 moves it
-    4.7e-12 m/s; MuJoCo 0.99 m/s (0.97-1.00); closing line up to 0.76 m/s. (Over 6 m, where
-    MuJoCo's seeds both exceeded, it cost 16.8 s of CPU against 11.2 s.)"""
+    Measured: dynamic 0.97 m/s (0.967-1.000), band 0.79-1.12 m/s, rtol x1/100 moves it
+    6.9e-12 m/s; MuJoCo 1.00 m/s (0.985-1.017), +2.9 %; closing line up to 0.78 m/s. (Over
+    4 m the same cost 17.9 s of CPU against 10.0 s, both workers' included; over 6 m, where
+    MuJoCo's seeds both exceeded, more.)"""
     d = tmp_path_factory.mktemp("quick")
-    argv = ["sweep", "--quick", "--models", "mujoco", "--distance", "4", "--tolerance",
+    argv = ["sweep", "--quick", "--models", "mujoco", "--distance", "3", "--tolerance",
             "0.01", "--speeds", "0.9", "1.2", "--jobs", "2", "--no-progress", "--rrd",
             str(d / "s.rrd"), "--json", str(d / "s.json"), "--csv", str(d / "s.csv")]  # fmt: skip
     import contextlib
@@ -168,10 +169,10 @@ def test_quick_json_fills_every_field_for_every_model(quick):
     assert dyn["band"]["lo"] / dyn["limit"] == pytest.approx(math.sqrt(1.75 / 2.64), rel=0.005)
     assert dyn["band"]["hi"] / dyn["limit"] == pytest.approx(math.sqrt(3.53 / 2.64), rel=0.005)
     assert dyn["uncertainty"] >= 0.5 * (dyn["upper"] - dyn["lower"])
-    assert dyn["tolerance_effect"] < 1e-9  # measured 4.7e-12 m/s
+    assert dyn["tolerance_effect"] < 1e-9  # measured 6.9e-12 m/s
     assert mj["uncertainty"] is None  # the default step only: no U
     assert mj["band"]["scaled_from_dynamic"] is True
-    assert abs(mj["limit"] / dyn["limit"] - 1.0) < 0.12  # measured +4.0 % over 4 m
+    assert abs(mj["limit"] / dyn["limit"] - 1.0) < 0.09  # measured +2.9 % over 3 m
     assert tyre["safe_speed"] < min(dyn["band"]["lo"], mj["band"]["lo"])
     assert tyre["closing_line"].startswith("kinematic model within 1 cm")
 
