@@ -37,9 +37,27 @@ def run(argv, capsys):
     return code, out, err
 
 
-def test_converge_json_has_every_figure_per_point(tmp_path, capsys):
-    path = tmp_path / "new" / "c.json"  # its directory is created, as for every output
-    code, out, _ = run(["converge", *SHORT, "--json", str(path)], capsys)
+@pytest.fixture(scope="module")
+def short_runs(tmp_path_factory):
+    """``converge SHORT --json`` on each engine, run once for the module (the JSON test and
+    the steering-lag test read the same runs): engine -> (exit code, stdout, JSON path)."""
+    import contextlib
+    import io
+
+    runs = {}
+    for engine in ("pybullet", "mujoco"):
+        path = tmp_path_factory.mktemp(engine) / "new" / "c.json"  # its directory is created
+        argv = ["converge", *SHORT, "--json", str(path)]
+        argv[argv.index("pybullet")] = engine
+        out = io.StringIO()
+        with contextlib.redirect_stdout(out):
+            code = main(argv)
+        runs[engine] = code, out.getvalue(), path
+    return runs
+
+
+def test_converge_json_has_every_figure_per_point(short_runs):
+    code, out, path = short_runs["pybullet"]
     assert code == 0
     res = json.loads(path.read_text())
     assert res["steps"] == [480, 960, 1920]
@@ -147,21 +165,18 @@ def test_steer_delay_recovers_a_known_lag(tau):
     assert got["rms_rad"] < 1e-6  # the interpolation of a sine between steps: 1e-7 rad
 
 
-def test_each_engines_steer_joints_lag_the_command(tmp_path, capsys):
+def test_each_engines_steer_joints_lag_the_command(short_runs):
     """PyBullet's position motor closes the error in one step, at every step: its lag is
     one step, a time that shrinks with the step. MuJoCo's position servo (kp 1e5, critical
     damping) lags a fixed time, whatever the step: measured 4.05 ms, 0.97 steps at 240,
     1.94 at 480, 3.89 at 960 and 7.77 at 1920 steps per second."""
     lags = {}
-    for engine in ("pybullet", "mujoco"):
-        path = tmp_path / f"{engine}.json"
-        argv = ["converge", *SHORT, "--json", str(path)]
-        argv[argv.index("pybullet")] = engine
-        assert main(argv) == 0
+    for engine, (code, _, path) in short_runs.items():
+        assert code == 0
         res = json.loads(path.read_text())
         lags[engine] = np.array(res["steer_delay_steps"]) / np.array(res["steps"])  # s
         assert max(res["steer_delay_rms_rad"]) < 2e-5, res["steer_delay_rms_rad"]
-    out = capsys.readouterr().out
+    out = short_runs["pybullet"][1]
     assert "steer joints behind the command, steps: 480/s 1.00, 960/s 1.00, 1920/s 1.00" in out
     assert lags["pybullet"] * np.array([480, 960, 1920]) == pytest.approx([1, 1, 1], abs=0.01)
     assert lags["mujoco"] == pytest.approx([4.05e-3] * 3, rel=0.01)
