@@ -193,8 +193,8 @@ def test_bad_input_is_one_line_and_exit_code_2(argv, needle, capsys, tmp_path, m
             "compare --speed 4 --distance 2 --json new/c/c.json --rrd new/d/c.rrd",
             ["new/c/c.json", "new/d/c.rrd"],
         ),
-        (
-            "sweep --speeds 4 --distance 2 --jobs 1 --no-progress --json new/e/s.json "
+        (  # --quick: the tyre section alone writes the same three files (0.5 s, not 1.8 s)
+            "sweep --quick --speeds 4 --distance 2 --jobs 1 --no-progress --json new/e/s.json "
             "--csv new/f/s.csv --rrd new/g/s.rrd",
             ["new/e/s.json", "new/f/s.csv", "new/g/s.rrd"],
         ),

@@ -136,14 +136,18 @@ def test_cli_compare_measured_table_json_and_recording(tmp_path, capsys) -> None
 
     example = Path(__file__).parents[1] / "docs" / "examples" / "measured-lane-change.csv"
     j, r = tmp_path / "c.json", tmp_path / "c.rrd"
-    # The rigid bodies at 1/120 s, half the default steps (CPU 7.3 s against 13.6 s): what
-    # is checked is the measured file's route through the command (a pair for every model,
-    # the JSON, the recording), not the rigid bodies' own figures (tests/test_comparison.py).
-    # Each model still has to finish its run (at 1/100 s MuJoCo lifts a wheel).
+    # MuJoCo alone of the engines, at 1/120 s, half the default steps (CPU 7.3 s against
+    # 13.6 s with both engines at 1/240 s; PyBullet's run at 1/120 s cost 1.9 s of the 2.8):
+    # what is checked is the measured file's route through the command (a pair for every
+    # model run, the JSON, the recording), which is the same for every engine, not the rigid
+    # bodies' own figures (tests/test_comparison.py). The engine still has to finish its run
+    # (at 1/100 s MuJoCo lifts a wheel).
     argv = [
         "compare",
         "--contact",
         "engine",
+        "--models",
+        "mujoco",
         "--measured",
         str(example),
         "--time-step",
@@ -157,9 +161,9 @@ def test_cli_compare_measured_table_json_and_recording(tmp_path, capsys) -> None
     doc = json.loads(j.read_text())
     pairs = doc["pairs"]
     assert {m: st["status"] for m, st in doc["status"].items() if m != "measured"} == dict.fromkeys(
-        ("linear", "exact", "pybullet", "mujoco"), "ok"
+        ("linear", "exact", "mujoco"), "ok"
     )
-    for model in ("linear", "exact", "pybullet", "mujoco"):
+    for model in ("linear", "exact", "mujoco"):
         assert f"measured/{model}" in out
         ct = pairs[f"measured/{model}"]["cross_track"]
         assert set(ct) == {"A", "B", "D"}

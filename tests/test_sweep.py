@@ -129,7 +129,10 @@ def test_sweep_brackets_the_limit_between_the_two_speeds(sweep_run, capsys):
 def test_sweep_plot_is_a_png_of_the_run(tmp_path):
     pytest.importorskip("matplotlib", reason="--plot needs matplotlib (the plot extra)")
     path = tmp_path / "plots" / "s.png"  # its directory is created, as for every output
+    # At the default step only, without the settings spread: the plot is of the rows, and
+    # the step-converged levels and the spread's searches tripled the runs for no pixel.
     argv = "sweep --contact engine --speeds 2 4 --distance 5 --jobs 1 --no-progress".split()
+    argv += ["--single-step", "--no-settings-spread"]
     assert main([*argv, "--json", "", "--csv", "", "--rrd", "", "--plot", str(path)]) == 0
     png = path.read_bytes()
     assert png[:8] == b"\x89PNG\r\n\x1a\n"
