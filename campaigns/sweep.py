@@ -538,8 +538,7 @@ def _converged_search(
 
     if lower_first and lo is not None and hi is not None:
         # The lower end alone first: where its figure exceeds, the upper end is not needed
-        # (the search moves down), one run at the converge steps saved.
-        # (the loop below moves down from an exceeding lower end)
+        # (the loop below moves down from it), one run at the converge steps saved.
         c_lo = (yield [lo])[lo]
         c_hi = None if c_lo.exceeds(tol) else (yield [hi])[hi]
     else:

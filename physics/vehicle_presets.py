@@ -295,6 +295,12 @@ class VehiclePreset:
 
 _KRAZ = f"{CHRONO_10} src/chrono_models/vehicle/kraz/"
 _SEDAN = f"{CHRONO_10} data/vehicle/"
+#: What a preset built from Chrono's JSON parts lacks (the sedan's, the Gator's).
+_NO_CHASSIS_BOX = (
+    "for the engines: a chassis box, from which VehicleBuild derives the yaw inertia, the "
+    "centres' heights and the hitch height (not taken from the source; the dynamic model "
+    "takes the parts' sum)",
+)
 
 
 def _pair(mass: float, x: float, y: float, izz: float, where: str) -> tuple[Part, Part]:
@@ -591,11 +597,7 @@ VEHICLES: dict[str, VehiclePreset] = {
             trailer_parts=_ultra_tow(),
             frames=(-1.388, 1.66),  # B: the rear axle; C: the trailer's front connector
             wheel_radii={"front": 0.3266, "rear": 0.3266, "trailer": 0.16},  # TMeasyTire.json
-            missing=(
-                "for the engines: a chassis box, from which VehicleBuild derives the yaw "
-                "inertia, the centres' heights and the hitch height (not taken from the "
-                "source; the dynamic model takes the parts' sum)",
-            ),
+            missing=_NO_CHASSIS_BOX,
             recorded={
                 "car chassis mass, kg": (1550.0, f"{_SEDAN}sedan/chassis/Sedan_Chassis.json"),
                 "car chassis COM ahead of B, m": (
@@ -626,11 +628,7 @@ VEHICLES: dict[str, VehiclePreset] = {
             frames=(-0.97, 1.66),  # B: the rear axle; C: the trailer's front connector
             # Gator_TMeasyTireFront.json, Gator_TMeasyTireRear.json, UT_TMeasyTire.json
             wheel_radii={"front": 0.28575, "rear": 0.3175, "trailer": 0.16},
-            missing=(
-                "for the engines: a chassis box, from which VehicleBuild derives the yaw "
-                "inertia, the centres' heights and the hitch height (not taken from the "
-                "source; the dynamic model takes the parts' sum)",
-            ),
+            missing=_NO_CHASSIS_BOX,
             recorded={
                 "Gator chassis mass, kg": (800.0, f"{_SEDAN}gator/json/Gator_Chassis.json"),
                 "Gator chassis COM ahead of B, m": (

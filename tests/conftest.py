@@ -70,8 +70,8 @@ def _default_run(engine: str, steps: int, speed: float):
 
 
 # -- the workers (pytest-xdist) ---------------------------------------------------------------
-#: The modules that share this file's session runs (the default 0.22 m/s comparison, the
-#: 480-step runs, ...): one worker runs them all, so that no shared run is made twice.
+#: The modules that share this file's session runs (the default 0.22 m/s comparison on every
+#: model, and its engines' runs): one worker runs them all, so that no shared run is made twice.
 SHARED_RUN_MODULES = frozenset({
     "test_comparison.py", "test_mujoco_engine.py", "test_pybullet_engine.py",
     "test_regression.py", "test_rerun_log.py", "test_vehicle_presets.py",
@@ -81,10 +81,11 @@ SHARED_RUN_MODULES = frozenset({
 #: The costliest test files, costliest first (CPU seconds in the suite, from ``PYTHONPATH=bench
 #: python -m pytest -p suite_cpu`` and ``python bench/suite_cpu.py``, 2026-12-23): the shared
 #: runs' group about 60 s, test_scenarios_rigid 25, test_sweep 14, test_tyre_limit 13,
-#: test_cornering 11, test_install 11, test_settings_spread 10, then 5-8 s each. With ``--dist
-#: loadfile`` a free worker takes the next file in collection order, so the long files start
-#: first and the short ones even out the two workers' ends (longest first). The other files
-#: follow in their own order; within a file the order is unchanged.
+#: test_cornering 11, test_install 11, test_settings_spread 10, then 5-8 s each (the second
+#: stop's cuts took test_tyre_limit to 9 s and test_install to 6 s; the order was kept).
+#: With ``--dist loadfile`` a free worker takes the next file in collection order, so the
+#: long files start first and the short ones even out the two workers' ends (longest
+#: first). The other files follow in their own order; within a file the order is unchanged.
 LONGEST_FIRST = (
     *sorted(SHARED_RUN_MODULES), "test_scenarios_rigid.py", "test_sweep.py",
     "test_tyre_limit.py", "test_cornering.py", "test_install.py", "test_settings_spread.py",

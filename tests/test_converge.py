@@ -3,6 +3,8 @@ study layer, and the predictive check of the GCI."""
 
 from __future__ import annotations
 
+import contextlib
+import io
 import json
 import re
 from types import SimpleNamespace
@@ -41,9 +43,6 @@ def run(argv, capsys):
 def short_runs(tmp_path_factory):
     """``converge SHORT --json`` on each engine, run once for the module (the JSON test and
     the steering-lag test read the same runs): engine -> (exit code, stdout, JSON path)."""
-    import contextlib
-    import io
-
     runs = {}
     for engine in ("pybullet", "mujoco"):
         path = tmp_path_factory.mktemp(engine) / "new" / "c.json"  # its directory is created

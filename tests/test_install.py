@@ -37,9 +37,19 @@ def installed(tmp_path_factory):
     # is built with the test environment's setuptools (the build-system's requirement, in the
     # test extra), not in an isolated build environment of its own: 3.2 s against 7.5 s.
     Path(site, "_deps_from_test_env.pth").write_text(sysconfig.get_paths()["purelib"] + "\n")
-    pip = [sys.executable, "-m", "pip", "--python", str(py), "install", "--no-deps"]
     subprocess.run(
-        [*pip, "--no-build-isolation", "-q", str(ROOT)],
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "--python",
+            str(py),
+            "install",
+            "--no-deps",
+            "--no-build-isolation",
+            "-q",
+            str(ROOT),
+        ],
         check=True,
         cwd=base,
         capture_output=True,

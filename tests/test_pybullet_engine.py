@@ -1,7 +1,7 @@
 """The PyBullet adapter, run by the rig's loop, against closed forms and the exact model.
 
 Runs are shared through module-scoped fixtures, and the default 0.22 m/s lane change (at
-240 and 480 steps per second) with the other modules that check it (conftest.default_run).
+240 steps per second) with the other modules that check it (conftest.default_run).
 Each bound states the figure measured beside it.
 """
 
